@@ -1,0 +1,44 @@
+"""Config value checks that fail with one line naming the key."""
+from __future__ import annotations
+
+from typing import Any, Iterable
+
+from src.errors import ConfigError
+
+
+def positive(node: Any, key: str, where: str, integer: bool = False) -> float:
+    """``node[key]`` as a positive number (an int when ``integer``)."""
+    value = node.get(key) if hasattr(node, "get") else None
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0
+    if ok and integer:
+        ok = float(value).is_integer()
+    if not ok:
+        kind = "a positive integer" if integer else "a positive number"
+        raise ConfigError(f"{where}.{key}={value!r} must be {kind}")
+    return int(value) if integer else float(value)
+
+
+def non_negative(node: Any, key: str, where: str) -> float:
+    value = node.get(key)
+    if not isinstance(value, (int, float)) or isinstance(value, bool) or value < 0:
+        raise ConfigError(f"{where}.{key}={value!r} must be a number >= 0")
+    return float(value)
+
+
+def one_of(value: Any, choices: Iterable[Any], where: str) -> Any:
+    choices = list(choices)
+    if value not in choices:
+        raise ConfigError(f"{where}={value!r} is unknown; expected one of {', '.join(map(str, choices))}")
+    return value
+
+
+def span(node: Any, key: str, where: str) -> tuple[float, float]:
+    """A ``[low, high]`` pair of positive numbers with low <= high."""
+    value = node.get(key)
+    try:
+        low, high = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{where}.{key}={value!r} must be a [low, high] pair of numbers") from None
+    if not 0 < low <= high:
+        raise ConfigError(f"{where}.{key}={[low, high]} must satisfy 0 < low <= high")
+    return low, high

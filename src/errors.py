@@ -1,0 +1,17 @@
+"""Errors the harness reports to users as one line naming the culprit."""
+
+
+class HarnessError(Exception):
+    """Base class: entry points print the message and exit with status 2."""
+
+
+class ConfigError(HarnessError):
+    """A config key has an impossible or unknown value."""
+
+
+class DataError(HarnessError):
+    """A data file is missing, corrupt or does not match its config."""
+
+
+class SolverError(HarnessError):
+    """A physics solver was asked to do something it cannot do stably."""
