@@ -1,0 +1,2 @@
+# Seconds-scale sizes for the test suite.
+name: tiny

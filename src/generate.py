@@ -1,0 +1,41 @@
+"""Generate (or find cached) data sets of one scene and print their summary.
+
+    python -m src.generate data=elastic_beam scale=default [splits=[train,test]] [force=true]
+"""
+from __future__ import annotations
+
+import hydra
+import numpy as np
+from omegaconf import DictConfig
+
+from src.cli import user_errors
+from src.data.store import ensure_split, load_split
+
+
+def split_names(cfg: DictConfig) -> list[str]:
+    return list(cfg.data.splits) if cfg.splits == "all" else list(cfg.splits)
+
+
+def summary_line(split: str, data, generated: bool) -> str:
+    disp = data["displacement"]
+    dynamic = disp - disp[:, :1]  # motion away from the initial (equilibrium) state
+    a = data.attrs
+    return (
+        f"{split:>6}  {data.n_trajectories:5d} traj x {a['steps']:5d} steps  "
+        f"dt {a['dt']:g} s ({a['substeps']} substeps)  "
+        f"peak |u| {np.abs(dynamic[..., :-1]).max():8.4f} m  peak |rot| {np.abs(dynamic[..., -1]).max():6.3f} rad  "
+        f"{'generated' if generated else 'cached, made'} in {a['generation_seconds']:.1f} s  {data.path}"
+    )
+
+
+@hydra.main(version_base="1.3", config_path="../conf", config_name="generate")
+@user_errors
+def main(cfg: DictConfig) -> None:
+    print(f"{cfg.data.name} ({cfg.scale.name} scale)")
+    for split in split_names(cfg):
+        status = ensure_split(cfg.data, split, cfg.paths.data_dir, force=bool(cfg.force))
+        print(summary_line(split, load_split(cfg.data, split, cfg.paths.data_dir), status.generated))
+
+
+if __name__ == "__main__":
+    main()

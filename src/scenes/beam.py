@@ -1,0 +1,245 @@
+"""Beam scenes (paper Sec. 4.1-4.2): a simply supported beam under random nodal loads,
+integrated by the VFIFE solver from static equilibrium under gravity.
+
+Recorded per trajectory and data step: nodal displacement (x, y, rotation) from the
+stress-free straight reference, velocity, acceleration, external load, and each
+element's end forces on its sender and receiver node in the global frame.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from typing import Any, Iterator
+
+import numpy as np
+from omegaconf import OmegaConf
+
+from src.checks import non_negative, one_of, positive, span
+from src.data.h5 import Schema, SplitPlan
+from src.errors import ConfigError
+from src.physics.beam import DOFS, BeamModel, ElementState
+from src.physics.explicit import CentralDifference, relax_to_equilibrium, simulate
+from src.physics.materials import make_material
+from src.physics.modal import choose_substep, natural_frequencies
+
+# Bump when the solver's output for an unchanged config changes: cached data is keyed on it.
+VERSION = 1
+
+SCHEMA: Schema = {
+    "reference_position": (("node", 2), "float64"),
+    "elements": (("element", 2), "int64"),
+    "boundary": (("node", 3), "uint8"),
+    "mass": (("node", 3), "float64"),
+    "displacement": (("trajectory", "time", "node", 3), "float64"),
+    "velocity": (("trajectory", "time", "node", 3), "float32"),
+    "acceleration": (("trajectory", "time", "node", 3), "float32"),
+    "external_force": (("trajectory", "time", "node", 3), "float32"),
+    "internal_force": (("trajectory", "time", "element", 6), "float32"),
+    "load_node": (("trajectory",), "int64"),
+    "load_dof": (("trajectory",), "int64"),
+    "load_scale": (("trajectory",), "float64"),
+    "residual_plastic_strain": (("trajectory",), "float64"),  # largest |plastic strain| at the end
+}
+
+
+@dataclass
+class BeamSetup:
+    """A beam ready to integrate: model, stepper and the gravity equilibrium."""
+
+    model: BeamModel
+    stepper: CentralDifference
+    substeps: int
+    dt: float
+    gravity_force: np.ndarray  # (N, 3)
+    equilibrium: np.ndarray  # (1, N, 3)
+    equilibrium_state: ElementState  # B = 1
+    frequencies: np.ndarray  # rad/s, ascending, at the stress-free reference
+
+
+def build_model(data: Any) -> BeamModel:
+    g = data.geometry
+    n_el = positive(g, "elements", "data.geometry", integer=True)
+    fixed = np.zeros((n_el + 1, 3), dtype=bool)
+    for i, support in enumerate(data.supports):
+        node = support.node
+        if not isinstance(node, int) or not -(n_el + 1) <= node <= n_el:
+            raise ConfigError(f"data.supports[{i}].node={node!r} is not a node of a {n_el}-element beam")
+        for dof in support.fix:
+            fixed[node, DOFS.index(one_of(dof, DOFS, f"data.supports[{i}].fix"))] = True
+    section = data.section
+    return BeamModel(
+        length=positive(g, "length", "data.geometry"),
+        n_elements=n_el,
+        area=positive(g, "area", "data.geometry"),
+        inertia=positive(g, "inertia", "data.geometry"),
+        density=positive(data.material, "density", "data.material"),
+        material=make_material(data.material),
+        fixed=fixed,
+        depth_points=_points(section, "depth_points"),
+        length_points=_points(section, "length_points"),
+    )
+
+
+def setup(data: Any) -> BeamSetup:
+    """Model, stable substep, damping and static equilibrium for a beam config;
+    computed once per physics config and shared by its splits."""
+    physics = {k: v for k, v in OmegaConf.to_container(data, resolve=True).items() if k not in _SIZE_KEYS}
+    key = json.dumps(physics, sort_keys=True)
+    if key not in _SETUPS:
+        _SETUPS[key] = _setup(data)
+    return _SETUPS[key]
+
+
+_SIZE_KEYS = ("splits", "steps", "loads", "name")
+_SETUPS: dict[str, BeamSetup] = {}
+
+
+def _setup(data: Any) -> BeamSetup:
+    model = build_model(data)
+    solver = data.solver
+    dt = positive(data, "dt", "data")
+    reference = model.initial_state(1)
+    fd_step = positive(solver, "fd_step", "data.solver")
+    omega = natural_frequencies(model, np.zeros(model.mass.shape), reference, fd_step)
+    if omega[0] <= 0:
+        raise ConfigError("data.supports leave the beam free to move as a rigid body")
+    requested = None if solver.substep == "auto" else positive(solver, "substep", "data.solver")
+    courant = positive(solver, "courant", "data.solver")
+    substeps = choose_substep(dt, omega[-1], courant, requested, "data.solver.substep")
+    h = dt / substeps
+    gravity = model.body_force(non_negative(data, "gravity", "data"))
+    # Mass-proportional damping alpha = 2 zeta omega_1 gives the damping ratio zeta
+    # to the first mode (higher modes get less, as in VFIFE practice).
+    zeta = non_negative(data, "damping_ratio", "data")
+    stepper = CentralDifference(model, h, 2.0 * zeta * omega[0])
+
+    eq = solver.equilibrium
+    if gravity.any():
+        period = 2.0 * math.pi / omega[0]
+        relax = CentralDifference(model, h, 2.0 * omega[0])  # critical damping of mode 1
+        q_eq, state_eq = relax_to_equilibrium(
+            relax, reference, gravity,
+            ramp_steps=int(positive(eq, "ramp_periods", "data.solver.equilibrium") * period / h),
+            tolerance=positive(eq, "tolerance", "data.solver.equilibrium"),
+            max_steps=int(positive(eq, "max_periods", "data.solver.equilibrium") * period / h),
+        )
+    else:
+        q_eq, state_eq = np.zeros((1, *model.mass.shape)), reference
+    return BeamSetup(model, stepper, substeps, dt, gravity, q_eq, state_eq, omega)
+
+
+def sample_loads(
+    data: Any, kind: str, seed: int, first: int, count: int, steps: int, model: BeamModel
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """External loads ``(count, T, N, 3)`` for trajectories ``first .. first+count``,
+    with the loaded node, dof and load scale (std or amplitude) of each.
+
+    Each trajectory draws from its own generator seeded by (seed, index), so a data
+    set does not depend on how trajectories are batched."""
+    loads = data.loads
+    where = f"data.loads.{kind}"
+    force = np.zeros((count, steps, model.n_nodes, 3))
+    node = np.empty(count, dtype=np.int64)
+    dof = np.empty(count, dtype=np.int64)
+    scale = np.empty(count)
+    t = np.arange(steps) * float(data.dt)
+    if kind == "white_noise":
+        cfg = loads.white_noise
+        allowed = [DOFS.index(one_of(d, DOFS, f"{where}.dofs")) for d in cfg.dofs]
+        candidates = [(n, d) for n in range(model.n_nodes) for d in allowed if not model.fixed[n, d]]
+        if not candidates:
+            raise ConfigError(f"{where}.dofs={list(cfg.dofs)} are all fixed by data.supports")
+        spans = {"force": span(cfg, "force_std", where), "moment": span(cfg, "moment_std", where)}
+        for i in range(count):
+            rng = np.random.default_rng([seed, first + i])
+            node[i], dof[i] = candidates[rng.integers(len(candidates))]
+            low, high = spans["moment" if DOFS[dof[i]] == "rotation" else "force"]
+            scale[i] = math.exp(rng.uniform(math.log(low), math.log(high)))
+            force[i, :, node[i], dof[i]] = scale[i] * rng.standard_normal(steps)
+    elif kind == "sine":
+        cfg = loads.sine
+        n = cfg.node
+        if not isinstance(n, int) or not 0 <= n < model.n_nodes:
+            raise ConfigError(f"{where}.node={n!r} is not a node index in 0..{model.n_nodes - 1}")
+        d = DOFS.index(one_of(cfg.dof, DOFS, f"{where}.dof"))
+        if model.fixed[n, d]:
+            raise ConfigError(f"{where}: node {n} is fixed in {cfg.dof}")
+        low, high = span(cfg, "amplitude", where)
+        omega = 2.0 * math.pi * positive(cfg, "frequency", where)
+        for i in range(count):
+            rng = np.random.default_rng([seed, first + i])
+            node[i], dof[i] = n, d
+            scale[i] = math.exp(rng.uniform(math.log(low), math.log(high)))
+            force[i, :, n, d] = scale[i] * np.sin(omega * t)
+    else:
+        raise ConfigError(f"load type {kind!r} is unknown; expected white_noise or sine")
+    return force, node, dof, scale
+
+
+def plan_split(data: Any, split: str) -> SplitPlan:
+    """How to generate one split; integration happens lazily, chunk by chunk."""
+    spec = data.splits[split]
+    n_traj = positive(spec, "trajectories", f"data.splits.{split}", integer=True)
+    steps = positive(data, "steps", "data", integer=True)
+    if steps < 3:
+        raise ConfigError(f"data.steps={steps} must be at least 3 (two history steps and a target)")
+    load_kind = one_of(spec.load, ("white_noise", "sine"), f"data.splits.{split}.load")
+    batch = positive(data.solver, "batch", "data.solver", integer=True)
+    beam = setup(data)
+    model = beam.model
+
+    def chunks() -> Iterator[tuple[int, dict[str, np.ndarray]]]:
+        for first in range(0, n_traj, batch):
+            count = min(batch, n_traj - first)
+            force, node, dof, scale = sample_loads(data, load_kind, int(spec.seed), first, count, steps, model)
+            record = simulate(
+                beam.stepper,
+                np.repeat(beam.equilibrium, count, axis=0),
+                beam.equilibrium_state.repeat(count),
+                force,
+                beam.gravity_force,
+                beam.substeps,
+            )
+            yield first, {
+                "displacement": record.displacement,
+                "velocity": record.velocity,
+                "acceleration": record.acceleration,
+                "external_force": force,
+                "internal_force": record.element_output,
+                "load_node": node,
+                "load_dof": dof,
+                "load_scale": scale,
+                "residual_plastic_strain": _residual_plastic_strain(record.final_state),
+            }
+
+    static = {
+        "reference_position": model.reference,
+        "elements": np.stack([model.senders, model.receivers], axis=1),
+        "boundary": model.fixed.astype(np.uint8),
+        "mass": model.mass,
+    }
+    attrs = {
+        "dt": beam.dt,
+        "gravity": float(data.gravity),
+        "substeps": beam.substeps,
+        "damping_alpha": beam.stepper.damping,
+        "natural_frequencies_hz": (beam.frequencies[:6] / (2 * math.pi)).tolist(),
+        "load": load_kind,
+        "dofs": list(DOFS),
+    }
+    return SplitPlan(n_traj, steps, static, attrs, chunks())
+
+
+def _residual_plastic_strain(state: ElementState) -> np.ndarray:
+    plastic = state.fibres.get("plastic_strain")
+    if plastic is None:
+        return np.zeros(state.deformation.shape[0])
+    return np.abs(plastic).reshape(plastic.shape[0], -1).max(axis=1)
+
+
+def _points(section: Any, key: str) -> int:
+    n = positive(section, key, "data.section", integer=True)
+    if n < 2:
+        raise ConfigError(f"data.section.{key}={n} must be at least 2 (Gauss-Lobatto includes both ends)")
+    return n
