@@ -1,0 +1,28 @@
+"""Shared fixtures: configs composed exactly as the entry points compose them."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+from omegaconf import DictConfig, open_dict
+
+from src.provenance import ROOT
+
+
+def compose_config(name: str = "generate", overrides: list[str] | None = None) -> DictConfig:
+    with initialize_config_dir(str(ROOT / "conf"), version_base="1.3"):
+        return compose(name, overrides=overrides or [])
+
+
+@pytest.fixture
+def tiny_beam(tmp_path: Path):
+    """``make(overrides) -> cfg`` for a tiny beam whose data go under ``tmp_path``."""
+
+    def make(*overrides: str, scene: str = "elastic_beam") -> DictConfig:
+        cfg = compose_config("generate", [f"data={scene}", "scale=tiny", *overrides])
+        with open_dict(cfg):
+            cfg.paths.data_dir = str(tmp_path / "data")
+        return cfg
+
+    return make

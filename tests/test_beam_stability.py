@@ -1,0 +1,72 @@
+"""The explicit solver under stiff and extreme cases: it picks a stable step itself
+and refuses an unstable one given by the user."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from src.errors import SolverError
+from src.physics.explicit import energy_balance_error, simulate
+from src.scenes.beam import sample_loads, setup
+
+
+def run_white_noise(cfg, steps: int, count: int = 4):
+    beam = setup(cfg.data)
+    load, *_ = sample_loads(cfg.data, "white_noise", 7, 0, count, steps, beam.model)
+    record = simulate(
+        beam.stepper,
+        np.repeat(beam.equilibrium, count, axis=0),
+        beam.equilibrium_state.repeat(count),
+        load,
+        beam.gravity_force,
+        beam.substeps,
+        track_energy=True,
+    )
+    return beam, record
+
+
+def test_stiff_material_gets_substeps_and_stays_stable(tiny_beam):
+    default = setup(tiny_beam().data)
+    beam, record = run_white_noise(tiny_beam("data.material.youngs_modulus=2.6e12"), steps=400)
+    # 1000 x stiffer: frequencies sqrt(1000) x higher, and the step shrinks with them
+    # from one step per 1 ms to eight, inside the limit omega h <= 2.
+    np.testing.assert_allclose(beam.frequencies / default.frequencies, math.sqrt(1000), rtol=1e-4)
+    assert default.substeps == 1 and beam.substeps == 8
+    assert beam.stepper.h * beam.frequencies[-1] <= 2.0 * 0.8
+    assert np.isfinite(record.displacement).all()
+    assert energy_balance_error(record.energy).max() < 0.01
+
+
+def test_extreme_load_with_large_rotations_stays_stable(tiny_beam):
+    # 100 x the typical (geometric-mean) amplitude of the default white-noise range.
+    cfg = tiny_beam()
+    force = 100 * math.sqrt(np.prod(cfg.data.loads.white_noise.force_std))
+    moment = 100 * math.sqrt(np.prod(cfg.data.loads.white_noise.moment_std))
+    cfg = tiny_beam(
+        f"data.loads.white_noise.force_std=[{force},{force}]",
+        f"data.loads.white_noise.moment_std=[{moment},{moment}]",
+        "data.loads.white_noise.dofs=[y,rotation]",
+    )
+    beam, record = run_white_noise(cfg, steps=2000)
+    rotation = np.abs(record.displacement[..., 2] - beam.equilibrium[..., 2]).max()
+    assert rotation > 1.0  # radians: far beyond small deformation
+    assert np.isfinite(record.displacement).all()
+    # Rough white-noise forcing at the data step: about 1 % energy error, not a blow-up.
+    assert energy_balance_error(record.energy).max() < 0.05
+
+
+def test_user_step_above_the_stable_limit_is_refused(tiny_beam):
+    with pytest.raises(SolverError, match=r"data.solver.substep=0.01 s is above the stable limit"):
+        setup(tiny_beam("data.solver.substep=0.01").data)
+
+
+def test_user_step_must_divide_the_data_step(tiny_beam):
+    with pytest.raises(SolverError, match="must divide"):
+        setup(tiny_beam("data.solver.substep=0.0003").data)
+
+
+def test_user_step_below_the_limit_is_used(tiny_beam):
+    beam = setup(tiny_beam("data.solver.substep=0.00025").data)
+    assert beam.substeps == 4 and beam.stepper.h == pytest.approx(2.5e-4)
