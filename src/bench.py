@@ -58,6 +58,7 @@ def bench_generate(overrides: list[str]) -> pd.DataFrame:
         "steps": steps,
         "seconds": round(float(total.seconds), 2),
         "traj_steps_per_s": round(float(rate)),
+        "command": "python -m src.bench generate " + " ".join(overrides),
         "commit": provenance.git_commit(),
         "machine": provenance.machine(),
         "date": provenance.now(),
