@@ -227,6 +227,9 @@ def plan_split(data: Any, split: str) -> SplitPlan:
         "natural_frequencies_hz": (beam.frequencies[:6] / (2 * math.pi)).tolist(),
         "load": load_kind,
         "dofs": list(DOFS),
+        "geometry": OmegaConf.to_container(data.geometry, resolve=True),
+        "material": OmegaConf.to_container(data.material, resolve=True),
+        "supports": OmegaConf.to_container(data.supports, resolve=True),
     }
     return SplitPlan(n_traj, steps, static, attrs, chunks())
 
