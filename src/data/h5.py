@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +23,7 @@ from typing import Any, Iterable
 import h5py
 import numpy as np
 
+from src.atomic import atomic_path
 from src.errors import DataError
 
 FORMAT_VERSION = 1
@@ -60,54 +60,33 @@ class TrajectorySet:
 def write_split(path: Path, plan: SplitPlan, schema: Schema, attrs: dict[str, Any], started: float) -> None:
     """Write ``plan`` to ``path`` atomically (temporary name, fsync, rename); the
     ``generation_seconds`` attribute counts from ``started`` (a perf_counter time)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    _remove_stale_temporaries(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     hashers: dict[str, Any] = {}
-    try:
-        with h5py.File(tmp, "w") as f:
-            for name, value in plan.static.items():
-                arr = np.ascontiguousarray(value, dtype=schema[name][1])
-                f.create_dataset(name, data=arr)
-                hashers[name] = hashlib.sha256(arr.tobytes())
-            per_traj = {k: v for k, v in schema.items() if k not in plan.static}
-            done = 0
-            for start, arrays in plan.chunks:
-                if start != done or set(arrays) != set(per_traj):
-                    raise RuntimeError(f"chunk at {start} out of order or with fields {sorted(arrays)}")
-                for name, (_, dtype) in per_traj.items():
-                    arr = np.ascontiguousarray(arrays[name], dtype=dtype)
-                    if name not in f:
-                        f.create_dataset(name, shape=(plan.n_trajectories, *arr.shape[1:]), dtype=dtype)
-                        hashers[name] = hashlib.sha256()
-                    f[name][start : start + arr.shape[0]] = arr
-                    hashers[name].update(arr.tobytes())
-                done += next(iter(arrays.values())).shape[0]
-            if done != plan.n_trajectories:
-                raise RuntimeError(f"wrote {done} of {plan.n_trajectories} trajectories")
-            f.attrs.update(_encode(attrs))
-            f.attrs["format_version"] = FORMAT_VERSION
-            f.attrs["n_trajectories"] = plan.n_trajectories
-            f.attrs["steps"] = plan.steps
-            f.attrs["content_hash"] = _combine(hashers)
-            f.attrs["generation_seconds"] = time.perf_counter() - started
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
-def _remove_stale_temporaries(path: Path) -> None:
-    """Delete temporaries of ``path`` left by writers that were killed."""
-    for tmp in path.parent.glob(f".{path.name}.*.tmp"):
-        try:
-            os.kill(int(tmp.suffixes[-2].lstrip(".")), 0)
-        except (ValueError, ProcessLookupError):
-            tmp.unlink(missing_ok=True)
-        except PermissionError:
-            pass  # alive, owned by someone else
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+        for name, value in plan.static.items():
+            arr = np.ascontiguousarray(value, dtype=schema[name][1])
+            f.create_dataset(name, data=arr)
+            hashers[name] = hashlib.sha256(arr.tobytes())
+        per_traj = {k: v for k, v in schema.items() if k not in plan.static}
+        done = 0
+        for start, arrays in plan.chunks:
+            if start != done or set(arrays) != set(per_traj):
+                raise RuntimeError(f"chunk at {start} out of order or with fields {sorted(arrays)}")
+            for name, (_, dtype) in per_traj.items():
+                arr = np.ascontiguousarray(arrays[name], dtype=dtype)
+                if name not in f:
+                    f.create_dataset(name, shape=(plan.n_trajectories, *arr.shape[1:]), dtype=dtype)
+                    hashers[name] = hashlib.sha256()
+                f[name][start : start + arr.shape[0]] = arr
+                hashers[name].update(arr.tobytes())
+            done += next(iter(arrays.values())).shape[0]
+        if done != plan.n_trajectories:
+            raise RuntimeError(f"wrote {done} of {plan.n_trajectories} trajectories")
+        f.attrs.update(_encode(attrs))
+        f.attrs["format_version"] = FORMAT_VERSION
+        f.attrs["n_trajectories"] = plan.n_trajectories
+        f.attrs["steps"] = plan.steps
+        f.attrs["content_hash"] = _combine(hashers)
+        f.attrs["generation_seconds"] = time.perf_counter() - started
 
 
 def read_split(path: Path, schema: Schema, expect: dict[str, Any]) -> TrajectorySet:
