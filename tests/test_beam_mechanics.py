@@ -61,7 +61,7 @@ def sine_shape(model, amplitude: float, mode: int = 1) -> np.ndarray:
 def test_first_three_bending_frequencies_match_rayleigh_beam(tiny_beam):
     # With I/A = 10.4 m^2 rotary inertia lowers mode 3 by 8 % below Euler-Bernoulli, and
     # the solver carries it (rho I L/2 per node), so Rayleigh theory is the reference.
-    beam = setup(tiny_beam("data.gravity=0", "data.damping_ratio=0").data)
+    beam = setup(tiny_beam("data.gravity=0", "data.damping.ratio=0").data)
     steps = 20000  # 20 s: 0.05 Hz bins, refined well below 0.5 % by the parabola
     record = free_vibration(beam, np.zeros((1, 11, 3)), steps, impulse=(2, 1, 1e6))
     # Node 2 sits at 0.2 L, where modes 1-3 all move; the axial mode does not show in y.
@@ -110,7 +110,7 @@ def test_rigid_body_motion_gives_zero_internal_forces(tiny_beam, scene, angle):
 
 
 def test_energy_is_conserved_in_undamped_free_vibration(tiny_beam):
-    beam = setup(tiny_beam("data.gravity=0", "data.damping_ratio=0").data)
+    beam = setup(tiny_beam("data.gravity=0", "data.damping.ratio=0").data)
     # Start from a 4 m sag in mode shapes 1 + 3: large deflection, several frequencies.
     q0 = sine_shape(beam.model, 4.0) + sine_shape(beam.model, 0.5, mode=3)
     record = free_vibration(beam, q0, 10000, track_energy=True)

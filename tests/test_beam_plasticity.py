@@ -84,7 +84,7 @@ def test_elastoplastic_beam_keeps_a_permanent_set_and_elastic_beam_does_not(tiny
     steps = 6000
     sets = {}
     for scene in ("elastic_beam", "elastoplastic_beam"):
-        beam = setup(tiny_beam("data.damping_ratio=1.0", scene=scene).data)
+        beam = setup(tiny_beam("data.damping.ratio=1.0", "data.damping.kind=mass", scene=scene).data)
         load = np.zeros((1, steps, 11, 3))
         t = np.arange(steps) * beam.dt
         load[0, :, 5, 1] = -6e5 * np.sin(np.pi * t / 1.5) * (t < 1.5)  # a 1.5 s half-sine push down

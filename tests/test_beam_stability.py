@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from src.errors import SolverError
-from src.physics.explicit import energy_balance_error, simulate
+from src.physics.explicit import CentralDifference, energy_balance_error, simulate
+from src.physics.modal import stable_step
 from src.scenes.beam import sample_loads, setup
 
 
@@ -31,10 +32,12 @@ def test_stiff_material_gets_substeps_and_stays_stable(tiny_beam):
     default = setup(tiny_beam().data)
     beam, record = run_white_noise(tiny_beam("data.material.youngs_modulus=2.6e12"), steps=400)
     # 1000 x stiffer: frequencies sqrt(1000) x higher, and the step shrinks with them
-    # from one step per 1 ms to eight, inside the limit omega h <= 2.
+    # (Rayleigh damping scales too, so the stable omega h stays the same) from one
+    # step per 1 ms to 16, at 0.8 of the damped scheme's limit.
     np.testing.assert_allclose(beam.frequencies / default.frequencies, math.sqrt(1000), rtol=1e-4)
-    assert default.substeps == 1 and beam.substeps == 8
-    assert beam.stepper.h * beam.frequencies[-1] <= 2.0 * 0.8
+    limit = stable_step(beam.frequencies, beam.stepper.alpha, beam.stepper.beta)
+    assert default.substeps == 1 and beam.substeps == math.ceil(1e-3 / (0.8 * limit)) == 16
+    assert beam.stepper.h <= 0.8 * limit
     assert np.isfinite(record.displacement).all()
     assert energy_balance_error(record.energy).max() < 0.01
 
@@ -70,3 +73,21 @@ def test_user_step_must_divide_the_data_step(tiny_beam):
 def test_user_step_below_the_limit_is_used(tiny_beam):
     beam = setup(tiny_beam("data.solver.substep=0.00025").data)
     assert beam.substeps == 4 and beam.stepper.h == pytest.approx(2.5e-4)
+
+
+@pytest.mark.parametrize("factor, stays_bounded", [(0.95, True), (1.05, False)])
+def test_the_computed_stable_step_is_the_real_limit(tiny_beam, factor, stays_bounded):
+    beam = setup(tiny_beam("data.gravity=0").data)
+    s = beam.stepper
+    limit = stable_step(beam.frequencies, s.alpha, s.beta)
+    stepper = CentralDifference(beam.model, factor * limit, s.alpha, s.beta)
+    q0 = np.random.default_rng(0).normal(size=(1, 11, 3)) * 1e-6 * ~beam.model.fixed
+    state = beam.model.element_forces(q0, beam.model.initial_state(1))[1]
+    load = np.zeros((1, 3000, 11, 3))
+    try:
+        with np.errstate(all="ignore"):  # the unstable run overflows on purpose
+            record = simulate(stepper, q0, state, load, beam.gravity_force, 1)
+        grown = np.abs(record.displacement[0, -1]).max() / np.abs(q0).max()
+    except SolverError:
+        grown = np.inf
+    assert (grown < 10) == stays_bounded

@@ -2,6 +2,11 @@
 # solver in src/physics/beam.py. Sizes per scale are in data/scale/elastic_beam_*.yaml.
 name: elastic_beam
 scene: beam
+edge_forces: true           # element internal forces are recorded: the Piers force loss is defined
+report:
+  table: table2             # the paper's table for this scene
+  title: One-step and multi-step displacement prediction error for the elastic beam
+  unit: 1.0e-4              # errors are shown in multiples of this (as in the paper)
 geometry:
   length: 70.0              # m
   elements: 10              # 11 nodes, 20 directed edges
@@ -17,7 +22,13 @@ material:
 section:                    # fibre integration, Gauss-Lobatto points (3 x 3 is exact for an elastic beam)
   depth_points: 3
   length_points: 3
-damping_ratio: 0.05         # mass-proportional, set to this ratio at the first bending mode
+damping:                    # Table 1's 5 % damping ratio
+  ratio: 0.05
+  # rayleigh: C = alpha M + beta K with the ratio at both modes below; mass: C = alpha M with
+  # the ratio at the first listed mode only, which leaves the high modes almost undamped
+  # (0.06 % at 58 Hz), so white-noise forcing rings in them throughout a trajectory.
+  kind: rayleigh
+  modes: [1, 4]             # of the linearised beam: 1st and 3rd bending (mode 2 is axial)
 gravity: 9.806              # m/s^2, along -y
 dt: 0.001                   # s between recorded states (the paper's step)
 steps: ???                  # recorded states per trajectory, from the scale

@@ -1,7 +1,10 @@
-"""Explicit central-difference time stepping with mass-proportional damping.
+"""Explicit central-difference time stepping with Rayleigh damping.
 
-M a + alpha M v = F in the leapfrog form: half-step velocities, damping on their
-average, fixed degrees of freedom held at zero. Loads are given at the data rate and
+M a + (alpha M + beta K) v = F in the leapfrog form: half-step velocities, the mass
+term on their average, the stiffness term from the rate of change of the internal
+forces (beta K v = -beta d(f_int)/dt, valid for any material and objective under
+rotation), extrapolated from the last two substeps to keep the scheme second order.
+Fixed degrees of freedom are held at zero. Loads are given at the data rate and
 interpolated linearly across substeps, so the recorded series do not depend on how
 many substeps the stability limit demanded.
 """
@@ -29,28 +32,34 @@ class Record:
 
 
 class CentralDifference:
-    def __init__(self, model: Structure, substep: float, damping: float) -> None:
+    def __init__(self, model: Structure, substep: float, mass_damping: float, stiffness_damping: float = 0.0) -> None:
         self.model = model
         self.h = substep
-        self.c_plus = 1.0 + 0.5 * damping * substep
-        self.c_minus = 1.0 - 0.5 * damping * substep
-        self.damping = damping
+        self.c_plus = 1.0 + 0.5 * mass_damping * substep
+        self.c_minus = 1.0 - 0.5 * mass_damping * substep
+        self.alpha = mass_damping
+        self.beta = stiffness_damping
         self.free = ~model.fixed
         self.h_over_m = substep / model.mass
 
-    def start(self, q: np.ndarray, state: Any, applied: np.ndarray) -> np.ndarray:
+    def start(self, q: np.ndarray, state: Any, applied: np.ndarray) -> tuple[np.ndarray, tuple]:
         """Half-step velocity before ``q`` for a start at rest, v(-h/2) = -h/2 a(0),
-        which keeps the scheme second order from a deformed or loaded start."""
+        which keeps the scheme second order from a deformed or loaded start; and the
+        internal-force history of a structure at rest at ``q``."""
         f_int, _, _ = self.model.internal_forces(q, state)
-        return -0.5 * self.h_over_m * (applied + f_int) * self.free
+        return -0.5 * self.h_over_m * (applied + f_int) * self.free, (f_int, f_int)
 
-    def step(self, q: np.ndarray, v_half: np.ndarray, state: Any, applied: np.ndarray):
-        """One substep from q: returns (next q, next half-step velocity, internal force
-        at q, element outputs at q, element state at q)."""
+    def step(self, q: np.ndarray, v_half: np.ndarray, state: Any, applied: np.ndarray, history: tuple):
+        """One substep from q; ``history`` holds the internal forces of the two substeps
+        before. Returns (next q, next half-step velocity, internal force at q,
+        stiffness damping force, element outputs at q, element state at q)."""
         f_int, elem, state = self.model.internal_forces(q, state)
-        v_next = (self.c_minus * v_half + self.h_over_m * (applied + f_int)) / self.c_plus
+        f1, f2 = history
+        # d(f_int)/dt at q: 3/2 of the last change minus 1/2 of the one before.
+        f_damp = (self.beta / (2.0 * self.h)) * (3.0 * (f_int - f1) - (f1 - f2))
+        v_next = (self.c_minus * v_half + self.h_over_m * (applied + f_int + f_damp)) / self.c_plus
         v_next = v_next * self.free
-        return q + self.h * v_next, v_next, f_int, elem, state
+        return q + self.h * v_next, v_next, f_int, f_damp, elem, state
 
 
 def simulate(
@@ -68,7 +77,7 @@ def simulate(
     batch, steps = load.shape[:2]
     model, h = stepper.model, stepper.h
     q, state = q0.copy(), state0
-    v = stepper.start(q, state, body_force[None] + load[:, 0])
+    v, history = stepper.start(q, state, body_force[None] + load[:, 0])
     disp = np.empty((batch, steps, *q.shape[1:]))
     vel = np.empty(disp.shape, out_dtype)
     acc = np.empty(disp.shape, out_dtype)
@@ -81,7 +90,7 @@ def simulate(
         nxt = load[:, min(n + 1, steps - 1)]
         for j in range(substeps):
             applied = body_force[None] + load[:, n] + (j / substeps) * (nxt - load[:, n])
-            q_next, v_next, f_int, elem, state = stepper.step(q, v, state, applied)
+            q_next, v_next, f_int, f_damp, elem, state = stepper.step(q, v, state, applied, history)
             v_mid = 0.5 * (v + v_next)
             if track_energy:
                 # The leapfrog's own energy identity: the force at substep i works on
@@ -89,7 +98,7 @@ def simulate(
                 step_work = {
                     "internal_work": h * _dot(f_int, v_mid),
                     "external_work": h * _dot(applied, v_mid),
-                    "damping": stepper.damping * h * _dot(mass * v_mid, v_mid),
+                    "damping": h * (stepper.alpha * _dot(mass * v_mid, v_mid) - _dot(f_damp, v_mid)),
                 }
             if j == 0:
                 disp[:, n] = q
@@ -108,7 +117,7 @@ def simulate(
             if track_energy:
                 for k in work:
                     work[k] += step_work[k]
-            q, v = q_next, v_next
+            q, v, history = q_next, v_next, (f_int, history[0])
         if not np.isfinite(q).all():
             bad = np.flatnonzero(~np.isfinite(q).reshape(batch, -1).all(axis=1))
             raise SolverError(
@@ -146,14 +155,15 @@ def relax_to_equilibrium(
     v = np.zeros_like(q)
     state = state0
     scale = np.abs(body_force).max()
+    _, history = stepper.start(q, state, 0.0 * body_force[None])
     for i in range(max_steps):
         ramp = 0.5 * (1.0 - np.cos(np.pi * min(i / ramp_steps, 1.0)))
-        q_next, v_next, f_int, _, state = stepper.step(q, v, state, ramp * body_force[None])
+        q_next, v_next, f_int, _, _, state = stepper.step(q, v, state, ramp * body_force[None], history)
         if i >= ramp_steps and i % check_every == 0:
             residual = np.abs((body_force[None] + f_int) * stepper.free).max()
             if residual <= tolerance * scale:
                 return q, state
-        q, v = q_next, v_next
+        q, v, history = q_next, v_next, (f_int, history[0])
     raise SolverError(
         f"static equilibrium not reached in {max_steps} steps "
         f"(out-of-balance {residual / scale:.2e} of the load > tolerance {tolerance:.0e})"

@@ -38,22 +38,46 @@ def natural_frequencies(model: Structure, displacement: np.ndarray, state: Any, 
     return np.sqrt(np.clip(eig, 0.0, None))
 
 
-def choose_substep(
-    dt: float, omega_max: float, courant: float, requested: float | None, label: str = "substep"
-) -> int:
-    """Number of substeps per data step ``dt``.
+def stable_step(omega: np.ndarray, mass_damping: float, stiffness_damping: float) -> float:
+    """Largest substep for which every mode of the damped scheme in
+    ``src.physics.explicit`` stays bounded (spectral radius of its three-step
+    recurrence <= 1), found by bisection below the undamped limit 2 / omega_max."""
 
-    Central difference is stable for omega * h <= 2 (mass-proportional damping
-    included). ``requested`` (seconds) is honoured if stable and a divisor of ``dt``;
-    otherwise the step is ``courant`` times the limit, rounded down to divide ``dt``.
+    def stable(h: float) -> bool:
+        for w in omega[omega > 0]:
+            k, a, b = w * w, mass_damping * h / 2, stiffness_damping * h * w * w
+            # x(n+1) = x(n) + [(1 - a)(x(n) - x(n-1)) - h^2 k x(n) - b (3/2 x(n) - 2 x(n-1) + 1/2 x(n-2))] / (1 + a)
+            row = [1 + (1 - a - h * h * k - 1.5 * b) / (1 + a), (2 * b - 1 + a) / (1 + a), -0.5 * b / (1 + a)]
+            if np.abs(np.linalg.eigvals(np.array([row, [1, 0, 0], [0, 1, 0]]))).max() > 1 + 1e-12:
+                return False
+        return True
+
+    low, high = 0.0, 2.0 / omega.max()
+    for _ in range(50):
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if stable(mid) else (low, mid)
+    return low
+
+
+def rayleigh_coefficients(ratio: float, omega_i: float, omega_j: float) -> tuple[float, float]:
+    """alpha, beta of C = alpha M + beta K giving damping ``ratio`` at both frequencies."""
+    return 2 * ratio * omega_i * omega_j / (omega_i + omega_j), 2 * ratio / (omega_i + omega_j)
+
+
+def choose_substep(
+    dt: float, limit: float, courant: float, requested: float | None, label: str = "substep"
+) -> int:
+    """Number of substeps per data step ``dt`` under the stability ``limit``.
+
+    ``requested`` (seconds) is honoured if stable and a divisor of ``dt``; otherwise
+    the step is ``courant`` times the limit, rounded down to divide ``dt``.
     """
-    limit = 2.0 / omega_max
     if requested is None:
         return max(1, math.ceil(dt / (courant * limit) - 1e-9))
     if requested > limit:
         raise SolverError(
-            f"{label}={requested:g} s is above the stable limit {limit:.3g} s "
-            f"(2 / omega_max, omega_max = {omega_max:.4g} rad/s); use a smaller step or 'auto'"
+            f"{label}={requested:g} s is above the stable limit {limit:.3g} s of the explicit scheme "
+            "for this stiffness and damping; use a smaller step or 'auto'"
         )
     k = dt / requested
     if abs(k - round(k)) > 1e-6 * k:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 from dataclasses import dataclass
 from typing import Any, Iterator
 
@@ -21,10 +22,10 @@ from src.errors import ConfigError
 from src.physics.beam import DOFS, BeamModel, ElementState
 from src.physics.explicit import CentralDifference, relax_to_equilibrium, simulate
 from src.physics.materials import make_material
-from src.physics.modal import choose_substep, natural_frequencies
+from src.physics.modal import choose_substep, natural_frequencies, rayleigh_coefficients, stable_step
 
 # Bump when the solver's output for an unchanged config changes: cached data is keyed on it.
-VERSION = 1
+VERSION = 2
 
 SCHEMA: Schema = {
     "reference_position": (("node", 2), "float64"),
@@ -104,15 +105,14 @@ def _setup(data: Any) -> BeamSetup:
     omega = natural_frequencies(model, np.zeros(model.mass.shape), reference, fd_step)
     if omega[0] <= 0:
         raise ConfigError("data.supports leave the beam free to move as a rigid body")
+    alpha, beta = damping_coefficients(data.damping, omega)
     requested = None if solver.substep == "auto" else positive(solver, "substep", "data.solver")
     courant = positive(solver, "courant", "data.solver")
-    substeps = choose_substep(dt, omega[-1], courant, requested, "data.solver.substep")
+    limit = stable_step(omega, alpha, beta)
+    substeps = choose_substep(dt, limit, courant, requested, "data.solver.substep")
     h = dt / substeps
     gravity = model.body_force(non_negative(data, "gravity", "data"))
-    # Mass-proportional damping alpha = 2 zeta omega_1 gives the damping ratio zeta
-    # to the first mode (higher modes get less, as in VFIFE practice).
-    zeta = non_negative(data, "damping_ratio", "data")
-    stepper = CentralDifference(model, h, 2.0 * zeta * omega[0])
+    stepper = CentralDifference(model, h, alpha, beta)
 
     eq = solver.equilibrium
     if gravity.any():
@@ -127,6 +127,22 @@ def _setup(data: Any) -> BeamSetup:
     else:
         q_eq, state_eq = np.zeros((1, *model.mass.shape)), reference
     return BeamSetup(model, stepper, substeps, dt, gravity, q_eq, state_eq, omega)
+
+
+def damping_coefficients(cfg: Any, omega: np.ndarray) -> tuple[float, float]:
+    """Rayleigh damping C = alpha M + beta K from ``data.damping``: ``rayleigh`` gives
+    the ratio at both listed modes (1-based, in the ascending frequencies of the
+    linearised beam); ``mass`` gives it at the first listed mode with beta = 0, so
+    higher modes are almost undamped."""
+    ratio = non_negative(cfg, "ratio", "data.damping")
+    kind = one_of(cfg.kind, ("rayleigh", "mass"), "data.damping.kind")
+    modes = list(cfg.modes)
+    if len(modes) != 2 or not all(isinstance(m, int) and 1 <= m <= omega.size for m in modes) or modes[0] >= modes[1]:
+        raise ConfigError(f"data.damping.modes={modes} must be two increasing mode numbers in 1..{omega.size}")
+    wi, wj = omega[modes[0] - 1], omega[modes[1] - 1]
+    if kind == "mass":
+        return 2.0 * ratio * wi, 0.0
+    return rayleigh_coefficients(ratio, wi, wj)
 
 
 def sample_loads(
@@ -223,7 +239,8 @@ def plan_split(data: Any, split: str) -> SplitPlan:
         "dt": beam.dt,
         "gravity": float(data.gravity),
         "substeps": beam.substeps,
-        "damping_alpha": beam.stepper.damping,
+        "damping_alpha": beam.stepper.alpha,
+        "damping_beta": beam.stepper.beta,
         "natural_frequencies_hz": (beam.frequencies[:6] / (2 * math.pi)).tolist(),
         "load": load_kind,
         "dofs": list(DOFS),
@@ -232,6 +249,17 @@ def plan_split(data: Any, split: str) -> SplitPlan:
         "supports": OmegaConf.to_container(data.supports, resolve=True),
     }
     return SplitPlan(n_traj, steps, static, attrs, chunks())
+
+
+def solve_seconds(data: Any, split: str, steps: int) -> float:
+    """Wall time of the solver integrating a split's trajectories for ``steps`` steps,
+    batched as in generation; setup (modal analysis, equilibrium) is not counted."""
+    short = OmegaConf.merge(data, {"steps": steps})
+    plan = plan_split(short, split)
+    begin = time.perf_counter()
+    for _ in plan.chunks:
+        pass
+    return time.perf_counter() - begin
 
 
 def _residual_plastic_strain(state: ElementState) -> np.ndarray:
