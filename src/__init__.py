@@ -1,4 +1,5 @@
 """Benchmark harness for learned simulators of deformable bodies."""
+
 import os
 from pathlib import Path
 

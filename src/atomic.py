@@ -1,4 +1,5 @@
 """Writing files so that a crash never leaves a truncated one under the final name."""
+
 from __future__ import annotations
 
 import os

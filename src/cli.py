@@ -1,4 +1,5 @@
 """Entry-point plumbing shared by the ``python -m src.*`` commands."""
+
 from __future__ import annotations
 
 import functools

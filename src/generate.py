@@ -2,6 +2,7 @@
 
     python -m src.generate data=elastic_beam scale=default [splits=[train,test]] [force=true]
 """
+
 from __future__ import annotations
 
 import hydra

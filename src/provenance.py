@@ -1,4 +1,5 @@
 """Where a result came from: code version, machine and library versions."""
+
 from __future__ import annotations
 
 import os

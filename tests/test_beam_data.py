@@ -1,5 +1,6 @@
 """Beam data sets on disk: content, caching by config hash, reproducibility, and the
 errors a bad file or config produces."""
+
 from __future__ import annotations
 
 import signal
@@ -117,9 +118,11 @@ def test_elastoplastic_split_records_residual_plastic_strain(tiny_beam):
 
 def in_file(edit):
     """A damage function that opens the file and applies ``edit(h5py.File)``."""
+
     def damage(path):
         with h5py.File(path, "r+") as f:
             edit(f)
+
     return damage
 
 
@@ -131,6 +134,7 @@ def replace_field(name, value):
     def edit(f):
         del f[name]
         f[name] = value
+
     return in_file(edit)
 
 
@@ -217,8 +221,16 @@ def test_failed_generation_leaves_no_file_and_keeps_the_earlier_one(tiny_beam, m
 
 def test_killed_generation_never_leaves_a_complete_looking_file(tmp_path):
     data_dir = tmp_path / "data"
-    cmd = [sys.executable, "-m", "src.generate", "data=elastic_beam", "scale=default", "splits=[train]",
-           f"paths.data_dir={data_dir}", "data.solver.batch=8"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "src.generate",
+        "data=elastic_beam",
+        "scale=default",
+        "splits=[train]",
+        f"paths.data_dir={data_dir}",
+        "data.solver.batch=8",
+    ]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
     while time.time() < deadline and not list(data_dir.glob("elastic_beam/.*.tmp")):
@@ -244,7 +256,9 @@ def test_killed_generation_never_leaves_a_complete_looking_file(tmp_path):
 def test_command_line_errors_name_the_culprit(tmp_path, args, message):
     done = subprocess.run(
         [sys.executable, "-m", "src.generate", "scale=tiny", f"paths.data_dir={tmp_path}", *args],
-        cwd=ROOT, capture_output=True, text=True,
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
     )
     assert done.returncode != 0
     assert message in done.stderr.strip().splitlines()[0] or message in done.stderr

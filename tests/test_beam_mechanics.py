@@ -1,4 +1,5 @@
 """The VFIFE beam against closed-form mechanics, each with its tolerance stated."""
+
 from __future__ import annotations
 
 import math
@@ -82,11 +83,15 @@ def test_static_midspan_deflection_under_self_weight(tiny_beam):
     assert midspan == pytest.approx(-closed_form, rel=0.01)
     a = np.linspace(0, L, 11)[1:-1]
     x = L / 2
-    point = np.where(
-        x >= a,
-        a * (L - x) * (2 * L * x - x**2 - a**2),
-        (L - a) * x * (L**2 - (L - a) ** 2 - x**2),
-    ) * (q * L / 10) / (6 * E * I * L)
+    point = (
+        np.where(
+            x >= a,
+            a * (L - x) * (2 * L * x - x**2 - a**2),
+            (L - a) * x * (L**2 - (L - a) ** 2 - x**2),
+        )
+        * (q * L / 10)
+        / (6 * E * I * L)
+    )
     assert midspan == pytest.approx(-point.sum(), rel=0.001)
     # Supports hold and the structure is at rest in equilibrium.
     assert beam.equilibrium[0, 0, :2].tolist() == [0.0, 0.0] and beam.equilibrium[0, -1, 1] == 0.0

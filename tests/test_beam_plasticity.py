@@ -1,5 +1,6 @@
 """Bilinear elastoplastic fibres: one element under cyclic strain, and a whole beam's
 permanent set after a strong load."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -58,7 +59,7 @@ def test_kinematic_hysteresis_loop_has_yield_hardening_unloading_and_residual_st
     # Unloading is elastic until the reversed yield at peak - 2 sigma_Y (kinematic).
     unload = slice(400, 800)
     down = slope[unload]
-    assert down[: 100] == pytest.approx(np.full(100, E), rel=1e-9)
+    assert down[:100] == pytest.approx(np.full(100, E), rel=1e-9)
     # Residual plastic strain where the unloading line crosses zero stress.
     s, e = stress[unload], strain[unload]
     crossing = np.flatnonzero((s[:-1] > 0) & (s[1:] <= 0))[0]

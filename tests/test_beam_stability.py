@@ -1,5 +1,6 @@
 """The explicit solver under stiff and extreme cases: it picks a stable step itself
 and refuses an unstable one given by the user."""
+
 from __future__ import annotations
 
 import math

@@ -11,6 +11,7 @@ Files are written under a temporary name and renamed when complete, so a file wi
 the final name is never a half-written one. Reading checks everything it relies on
 and fails with one line naming the file and the field.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -125,9 +126,7 @@ def _check_version(path: Path, attrs: dict[str, Any]) -> None:
     if version is None:
         raise DataError(f"{path}: no format_version attribute; not a data file written by this harness")
     if version > FORMAT_VERSION:
-        raise DataError(
-            f"{path}: format version {version} is from a newer harness (this one reads {FORMAT_VERSION})"
-        )
+        raise DataError(f"{path}: format version {version} is from a newer harness (this one reads {FORMAT_VERSION})")
     if version < FORMAT_VERSION:
         raise DataError(f"{path}: format version {version} is outdated ({FORMAT_VERSION}); regenerate with force=true")
 

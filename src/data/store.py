@@ -5,6 +5,7 @@ resolved scene config (physics, loads, sizes and this split's seed), the file fo
 version and the scene generator's version, so an unchanged config never regenerates
 and a changed one, or changed solver code, never reuses stale data.
 """
+
 from __future__ import annotations
 
 import hashlib

@@ -12,6 +12,7 @@ deformation, turned back to the global frame.
 Degrees of freedom per node: (u_x, u_y, rotation), as displacements from the
 stress-free reference line. Arrays carry a leading trajectory (batch) axis B.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -32,10 +33,13 @@ class ElementState:
 
     def repeat(self, batch: int) -> "ElementState":
         """Copy a single-trajectory state (B = 1) to ``batch`` trajectories."""
+
         def tile(a: np.ndarray) -> np.ndarray:
             return np.repeat(a, batch, axis=0)
+
         return ElementState(
-            tile(self.chord_rotation), tile(self.deformation),
+            tile(self.chord_rotation),
+            tile(self.deformation),
             {k: tile(v) for k, v in self.fibres.items()},
         )
 
@@ -114,9 +118,7 @@ class BeamModel:
             self.material.initial_state(shape),
         )
 
-    def element_forces(
-        self, displacement: np.ndarray, state: ElementState
-    ) -> tuple[np.ndarray, ElementState]:
+    def element_forces(self, displacement: np.ndarray, state: ElementState) -> tuple[np.ndarray, ElementState]:
         """Forces each element exerts on its sender and receiver nodes.
 
         Returns ``(B, E, 6)`` = (sender fx, fy, moment, receiver fx, fy, moment) in the

@@ -8,6 +8,7 @@ Fixed degrees of freedom are held at zero. Loads are given at the data rate and
 interpolated linearly across substeps, so the recorded series do not depend on how
 many substeps the stability limit demanded.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass

@@ -4,6 +4,7 @@ A law maps a strain increment to the new fibre state by a return-mapping step, s
 the beam element never needs to know which material it carries. States are dicts of
 arrays that all share the fibre shape; ``stress`` is always present.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass

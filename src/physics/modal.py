@@ -1,5 +1,6 @@
 """Linearised dynamics of a structural model: stiffness, natural frequencies and the
 stable step of the explicit central-difference scheme."""
+
 from __future__ import annotations
 
 import math
@@ -64,9 +65,7 @@ def rayleigh_coefficients(ratio: float, omega_i: float, omega_j: float) -> tuple
     return 2 * ratio * omega_i * omega_j / (omega_i + omega_j), 2 * ratio / (omega_i + omega_j)
 
 
-def choose_substep(
-    dt: float, limit: float, courant: float, requested: float | None, label: str = "substep"
-) -> int:
+def choose_substep(dt: float, limit: float, courant: float, requested: float | None, label: str = "substep") -> int:
     """Number of substeps per data step ``dt`` under the stability ``limit``.
 
     ``requested`` (seconds) is honoured if stable and a divisor of ``dt``; otherwise

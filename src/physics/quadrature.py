@@ -1,5 +1,6 @@
 """Gauss-Lobatto quadrature: end points included, so fibre stresses are sampled at
 the section surfaces and element ends where yielding starts."""
+
 from __future__ import annotations
 
 import numpy as np

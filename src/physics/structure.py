@@ -1,4 +1,5 @@
 """What the time integrator needs from a discretised structure."""
+
 from __future__ import annotations
 
 from typing import Any, Protocol

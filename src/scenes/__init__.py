@@ -3,6 +3,7 @@
 A scene module provides ``VERSION`` (bumped when its output changes), ``SCHEMA``
 (the fields of its HDF5 files) and ``plan_split(data_cfg, split) -> SplitPlan``.
 """
+
 from __future__ import annotations
 
 from types import ModuleType

@@ -5,6 +5,7 @@ Recorded per trajectory and data step: nodal displacement (x, y, rotation) from 
 stress-free straight reference, velocity, acceleration, external load, and each
 element's end forces on its sender and receiver node in the global frame.
 """
+
 from __future__ import annotations
 
 import json
@@ -119,7 +120,9 @@ def _setup(data: Any) -> BeamSetup:
         period = 2.0 * math.pi / omega[0]
         relax = CentralDifference(model, h, 2.0 * omega[0])  # critical damping of mode 1
         q_eq, state_eq = relax_to_equilibrium(
-            relax, reference, gravity,
+            relax,
+            reference,
+            gravity,
             ramp_steps=int(positive(eq, "ramp_periods", "data.solver.equilibrium") * period / h),
             tolerance=positive(eq, "tolerance", "data.solver.equilibrium"),
             max_steps=int(positive(eq, "max_periods", "data.solver.equilibrium") * period / h),
@@ -217,17 +220,20 @@ def plan_split(data: Any, split: str) -> SplitPlan:
                 beam.gravity_force,
                 beam.substeps,
             )
-            yield first, {
-                "displacement": record.displacement,
-                "velocity": record.velocity,
-                "acceleration": record.acceleration,
-                "external_force": force,
-                "internal_force": record.element_output,
-                "load_node": node,
-                "load_dof": dof,
-                "load_scale": scale,
-                "residual_plastic_strain": _residual_plastic_strain(record.final_state),
-            }
+            yield (
+                first,
+                {
+                    "displacement": record.displacement,
+                    "velocity": record.velocity,
+                    "acceleration": record.acceleration,
+                    "external_force": force,
+                    "internal_force": record.element_output,
+                    "load_node": node,
+                    "load_dof": dof,
+                    "load_scale": scale,
+                    "residual_plastic_strain": _residual_plastic_strain(record.final_state),
+                },
+            )
 
     static = {
         "reference_position": model.reference,
