@@ -1,0 +1,103 @@
+"""Graph representation of a beam (paper Sec. 3.2.1): each element is a pair of
+opposite directed edges; node, edge, global and hidden-state features are computed
+here from displacement histories, so the networks never see the scene's physics.
+
+All features are functions of a displacement history ``(..., 3, N, 3)`` holding
+steps (n-2, n-1, n), and of the loads at n, so training windows and rollouts share
+one code path.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from src.kinematics import acceleration, velocity
+
+# Feature name -> channels. Node features come from the displacement history.
+NODE_FEATURES = {
+    "prev_displacement": 3,  # d(n-1), Eq. 5
+    "displacement": 3,  # d(n), Eq. 5 (Vd)
+    "boundary": 3,  # fixed flags b, Eq. 5 (Vd)
+    "velocity": 3,  # (d(n) - d(n-1)) / dt, Baseline I (Table A1)
+    "prev_velocity": 3,  # (d(n-1) - d(n-2)) / dt
+    "prev_acceleration": 3,  # second difference at n-1
+    "external_force": 3,  # Ve, Eq. 5
+}
+EDGE_FEATURES = {"chord": 3, "prev_chord": 3}  # (cos beta, sin beta, delta l) at n and n-1, Eq. 6
+GLOBAL_FEATURES = {"gravity": 1, "dt": 1}  # u, Eq. 4
+HIDDEN_SIZE = 6  # element end forces on sender and receiver, Eq. 7
+OUTPUT_SIZE = 3  # node accelerations (x, y, rotation)
+
+
+class BeamGraph:
+    """Fixed topology and reference geometry of one beam; tensors on one device."""
+
+    history = 3  # steps of displacement every feature set may use: n-2, n-1, n
+
+    def __init__(self, reference, elements, boundary, dt: float, gravity: float) -> None:
+        as_tensor = lambda a, dtype: torch.as_tensor(a, dtype=dtype)  # noqa: E731
+        self.reference = as_tensor(reference, torch.float64)  # (N, 2)
+        elements = as_tensor(elements, torch.long)  # (E, 2) sender, receiver
+        self.elements = elements
+        self.senders = torch.cat([elements[:, 0], elements[:, 1]])  # (2E,)
+        self.receivers = torch.cat([elements[:, 1], elements[:, 0]])
+        self.fixed = as_tensor(boundary, torch.bool)  # (N, 3)
+        chord = self.reference[self.receivers] - self.reference[self.senders]
+        self.rest_length = torch.linalg.norm(chord, dim=-1)
+        self.dt = float(dt)
+        self.gravity = float(gravity)
+
+    @property
+    def n_nodes(self) -> int:
+        return self.reference.shape[0]
+
+    @property
+    def n_edges(self) -> int:
+        return self.senders.shape[0]
+
+    def to(self, device) -> "BeamGraph":
+        for name in ("reference", "elements", "senders", "receivers", "fixed", "rest_length"):
+            setattr(self, name, getattr(self, name).to(device))
+        return self
+
+    def node_features(self, history: torch.Tensor, force: torch.Tensor) -> dict[str, torch.Tensor]:
+        """``history (..., 3, N, 3)``, ``force (..., N, 3)`` -> named ``(..., N, c)``."""
+        d2, d1, d0 = history.unbind(-3)
+        v0 = velocity(d1, d0, self.dt)
+        return {
+            "prev_displacement": d1,
+            "displacement": d0,
+            "boundary": self.fixed.to(history.dtype).expand_as(d0),
+            "velocity": v0,
+            "prev_velocity": velocity(d2, d1, self.dt),
+            "prev_acceleration": acceleration(d2, d1, d0, self.dt),
+            "external_force": force,
+        }
+
+    def edge_features(self, history: torch.Tensor) -> dict[str, torch.Tensor]:
+        return {"chord": self._chord(history[..., 2, :, :]), "prev_chord": self._chord(history[..., 1, :, :])}
+
+    def global_features(self, batch_shape: torch.Size, dtype: torch.dtype) -> dict[str, torch.Tensor]:
+        return {
+            "gravity": torch.full((*batch_shape, 1), self.gravity, dtype=dtype),
+            "dt": torch.full((*batch_shape, 1), self.dt, dtype=dtype),
+        }
+
+    def hidden_state(self, internal_force: torch.Tensor) -> torch.Tensor:
+        """Element end forces ``(..., E, 6)`` -> per directed edge ``(..., 2E, 6)``:
+        forward edges as stored, reverse edges with sender and receiver halves swapped."""
+        swapped = torch.cat([internal_force[..., 3:], internal_force[..., :3]], dim=-1)
+        return torch.cat([internal_force, swapped], dim=-2)
+
+    def _chord(self, displacement: torch.Tensor) -> torch.Tensor:
+        pos = self.reference.to(displacement.dtype) + displacement[..., :2]
+        vec = pos[..., self.receivers, :] - pos[..., self.senders, :]
+        length = torch.linalg.norm(vec, dim=-1, keepdim=True)
+        return torch.cat([vec / length, length - self.rest_length.to(displacement.dtype)[:, None]], dim=-1)
+
+
+def from_split(data) -> BeamGraph:
+    """The graph of a beam data set (a ``TrajectorySet``)."""
+    return BeamGraph(
+        data["reference_position"], data["elements"], data["boundary"], data.attrs["dt"], data.attrs["gravity"]
+    )
