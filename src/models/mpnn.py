@@ -1,0 +1,59 @@
+"""Baseline I: the GNS / MeshGraphNets encode-process-decode network.
+
+MLP encoders to a 128-wide latent, ``message_passing`` processor blocks with
+unshared weights (edge update from the edge and its two nodes, node update from the
+node and the sum of its incoming edges, both residual and layer-normalised), and an
+MLP decoder to accelerations. It has no memory: ``step`` ignores and returns the
+state, so rollouts treat it like Piers.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from src.models.graph_inputs import StepInputs, aggregate, flatten_time
+from src.models.mlp import mlp
+
+
+class EncodeProcessDecode(nn.Module):
+    hidden_size = 0  # no recurrent state
+
+    def __init__(
+        self,
+        node_in: int,
+        force_in: int,
+        edge_in: int,
+        global_in: int,
+        out: int,
+        latent: int,
+        width: int,
+        layers: int,
+        message_passing: int,
+    ) -> None:
+        super().__init__()
+        self.node_encoder = mlp(node_in + force_in + global_in, width, layers, latent, layer_norm=True)
+        self.edge_encoder = mlp(edge_in, width, layers, latent, layer_norm=True)
+        self.edge_blocks = nn.ModuleList(
+            mlp(3 * latent, width, layers, latent, layer_norm=True) for _ in range(message_passing)
+        )
+        self.node_blocks = nn.ModuleList(
+            mlp(2 * latent, width, layers, latent, layer_norm=True) for _ in range(message_passing)
+        )
+        self.decoder = mlp(latent, width, layers, out)
+
+    def step(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        b, n = x.node.shape[:2]
+        glob = x.globals[:, None, :].expand(b, n, x.globals.shape[-1])
+        v = self.node_encoder(torch.cat([x.node, x.force, glob], dim=-1))
+        e = self.edge_encoder(x.edge)
+        for edge_block, node_block in zip(self.edge_blocks, self.node_blocks):
+            e = e + edge_block(torch.cat([e, v[:, x.senders], v[:, x.receivers]], dim=-1))
+            v = v + node_block(torch.cat([v, aggregate(e, x.receivers, n)], dim=-1))
+        return self.decoder(v), hidden
+
+    def unroll(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Inputs with a time axis ``(B, W, ...)``: without memory, all steps at once."""
+        b, w = x.node.shape[:2]
+        accel, _ = self.step(flatten_time(x), hidden.repeat_interleave(w, 0))
+        return accel.reshape(b, w, *accel.shape[1:]), hidden

@@ -1,0 +1,87 @@
+"""Piers: the physics-informed edge recurrent cell (paper Eq. 8-11, Algorithm 1).
+
+Per message-passing step a GRU updates every edge's hidden state (the element's
+internal forces, standardised) from the edge input and the states of its sender
+and receiver (Eq. 9; loads are left out there), the updated hidden states are summed
+at the receivers, and an MLP updates each node from its state, its loads, that sum
+and the global attributes (Eq. 10). After the last step an MLP decodes node
+accelerations (Eq. 11). The hidden state carries over to the next time step.
+
+The raw edge input E(n) enters every message-passing step (Eq. 9); Algorithm 1's
+overwrite of E by the GRU output would feed the hidden state in twice.
+
+With one message-passing step and teacher forcing, the GRU's inputs at every step of
+a window are known in advance and nothing feeds back into them but the hidden state,
+so ``unroll`` runs the GRU over the whole window in one call and the node update and
+decoder over all steps at once; with more steps it loops over time.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from src.models.graph_inputs import StepInputs, aggregate, select_step
+from src.models.mlp import mlp
+
+
+class Piers(nn.Module):
+    def __init__(
+        self,
+        node_in: int,
+        force_in: int,
+        edge_in: int,
+        global_in: int,
+        out: int,
+        hidden_size: int,
+        node_size: int,
+        width: int,
+        layers: int,
+        message_passing: int,
+    ) -> None:
+        super().__init__()
+        # The node update outputs node_size channels that replace the node state; when
+        # the raw node input has another size a linear map brings it to node_size.
+        self.encode = nn.Identity() if node_in == node_size else nn.Linear(node_in, node_size)
+        self.gru = nn.GRU(edge_in + 2 * node_size, hidden_size, batch_first=True)
+        self.node_update = mlp(node_size + force_in + hidden_size + global_in, width, layers, node_size)
+        self.decoder = mlp(node_size, width, layers, out)
+        self.hidden_size = hidden_size
+        self.message_passing = message_passing
+
+    def step(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """One time step: ``hidden (B, E, hidden_size)`` -> accelerations, new hidden."""
+        z = self.encode(x.node)
+        for _ in range(self.message_passing):
+            hidden = self._edge_update(x.edge[:, None], z[:, None], hidden, x)[:, 0]
+            z = self._node_update(z, x.force, x.globals, hidden, x)
+        return self.decoder(z), hidden
+
+    def unroll(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Teacher-forced pass over inputs with a time axis ``(B, W, ...)``."""
+        if self.message_passing != 1:
+            steps = []
+            for k in range(x.node.shape[1]):
+                accel, hidden = self.step(select_step(x, k), hidden)
+                steps.append(accel)
+            return torch.stack(steps, 1), hidden
+        z = self.encode(x.node)
+        sequence = self._edge_update(x.edge, z, hidden, x)  # (B, W, E, hidden)
+        z = self._node_update(z, x.force, x.globals, sequence, x)
+        return self.decoder(z), sequence[:, -1]
+
+    def _edge_update(self, edge, z, hidden, x: StepInputs) -> torch.Tensor:
+        """Eq. 9 over ``(B, W, E, .)`` inputs: the hidden state of every edge after each
+        step, ``(B, W, E, hidden)``, starting from ``hidden (B, E, hidden)``."""
+        b, w, e = edge.shape[:3]
+        gru_in = torch.cat([edge, z[:, :, x.senders], z[:, :, x.receivers]], dim=-1)
+        gru_in = gru_in.transpose(1, 2).reshape(b * e, w, -1)
+        out, _ = self.gru(gru_in, hidden.reshape(1, b * e, -1))
+        return out.reshape(b, e, w, -1).transpose(1, 2)
+
+    def _node_update(self, z, force, globals_, hidden, x: StepInputs) -> torch.Tensor:
+        """Eq. 10: the new node state from the old, the loads, the summed messages and
+        the global attributes; works with or without a time axis."""
+        summed = aggregate(hidden, x.receivers, z.shape[-2])
+        glob = globals_[..., None, :].expand(*z.shape[:-1], globals_.shape[-1])
+        return self.node_update(torch.cat([z, force, summed, glob], dim=-1))

@@ -1,0 +1,59 @@
+"""Network-level properties: the fused teacher-forced pass equals the step loop, and
+runs are deterministic."""
+from __future__ import annotations
+
+import pytest
+import torch
+
+from src.models.graph_inputs import StepInputs, select_step
+from src.models.mpnn import EncodeProcessDecode
+from src.models.piers import Piers
+
+N, E = 11, 20
+SENDERS = torch.cat([torch.arange(10), torch.arange(1, 11)])
+RECEIVERS = torch.cat([torch.arange(1, 11), torch.arange(10)])
+
+
+def inputs(b: int, w: int) -> StepInputs:
+    g = torch.Generator().manual_seed(0)
+    return StepInputs(
+        torch.randn(b, w, N, 9, generator=g), torch.randn(b, w, N, 3, generator=g),
+        torch.randn(b, w, E, 6, generator=g), torch.randn(b, w, 2, generator=g), SENDERS, RECEIVERS,
+    )
+
+
+@pytest.mark.parametrize(
+    "net, hidden",
+    [
+        (Piers(9, 3, 6, 2, 3, hidden_size=6, node_size=9, width=32, layers=2, message_passing=1), 6),
+        (Piers(9, 3, 6, 2, 3, hidden_size=6, node_size=9, width=32, layers=2, message_passing=3), 6),
+        (EncodeProcessDecode(9, 3, 6, 2, 3, latent=32, width=32, layers=2, message_passing=2), 0),
+    ],
+)
+def test_window_pass_equals_the_step_by_step_loop(net, hidden):
+    torch.manual_seed(0)
+    x = inputs(4, 7)
+    h0 = torch.randn(4, E, hidden)
+    fused, h_fused = net.unroll(x, h0)
+    h, steps = h0, []
+    for k in range(7):
+        a, h = net.step(select_step(x, k), h)
+        steps.append(a)
+    torch.testing.assert_close(fused, torch.stack(steps, 1), rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(h_fused, h, rtol=1e-5, atol=1e-6)
+
+
+def test_gradients_agree_between_the_two_paths():
+    torch.manual_seed(0)
+    net = Piers(9, 3, 6, 2, 3, hidden_size=6, node_size=9, width=32, layers=2, message_passing=1)
+    x, h0 = inputs(2, 5), torch.randn(2, E, 6)
+    net.unroll(x, h0)[0].square().sum().backward()
+    fused = [p.grad.clone() for p in net.parameters()]
+    net.zero_grad()
+    h, total = h0, 0
+    for k in range(5):
+        a, h = net.step(select_step(x, k), h)
+        total = total + a.square().sum()
+    total.backward()
+    for a, b in zip(fused, (p.grad for p in net.parameters())):
+        torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-5)
