@@ -13,15 +13,17 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q -e ".[dev]"
 	touch $(STAMP)
 
+# Table 2 at the default scale (all four models, data generated on demand), then the report.
 run: $(STAMP)
-	$(PY) -m src.generate data=elastic_beam
-	$(PY) -m src.generate data=elastoplastic_beam
+	$(PY) -m src.run experiment=table2
+	$(PY) -m src.report
 
 test: $(STAMP)
 	$(PY) -m pytest -q -m "not slow"
 
 bench: $(STAMP)
 	$(PY) -m src.bench generate data=elastic_beam scale=paper
+	$(PY) -m src.bench train model=piers data=elastic_beam scale=default
 
 clean-data:
 	rm -rf data

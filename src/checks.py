@@ -1,4 +1,5 @@
 """Config value checks that fail with one line naming the key."""
+
 from __future__ import annotations
 
 from typing import Any, Iterable
@@ -8,13 +9,16 @@ from src.errors import ConfigError
 
 def positive(node: Any, key: str, where: str, integer: bool = False) -> float:
     """``node[key]`` as a positive number (an int when ``integer``)."""
-    value = node.get(key) if hasattr(node, "get") else None
+    return positive_value(node.get(key) if hasattr(node, "get") else None, f"{where}.{key}", integer)
+
+
+def positive_value(value: Any, label: str, integer: bool = False) -> float:
     ok = isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0
     if ok and integer:
         ok = float(value).is_integer()
     if not ok:
         kind = "a positive integer" if integer else "a positive number"
-        raise ConfigError(f"{where}.{key}={value!r} must be {kind}")
+        raise ConfigError(f"{label}={value!r} must be {kind}")
     return int(value) if integer else float(value)
 
 

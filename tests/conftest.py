@@ -1,4 +1,5 @@
 """Shared fixtures: configs composed exactly as the entry points compose them."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -10,9 +11,11 @@ from omegaconf import DictConfig, open_dict
 from src.provenance import ROOT
 
 
-def compose_config(name: str = "generate", overrides: list[str] | None = None) -> DictConfig:
+def compose_config(
+    name: str = "generate", overrides: list[str] | None = None, return_hydra_config: bool = False
+) -> DictConfig:
     with initialize_config_dir(str(ROOT / "conf"), version_base="1.3"):
-        return compose(name, overrides=overrides or [])
+        return compose(name, overrides=overrides or [], return_hydra_config=return_hydra_config)
 
 
 @pytest.fixture

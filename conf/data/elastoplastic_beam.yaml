@@ -4,6 +4,9 @@ defaults:
   - _self_
 
 name: elastoplastic_beam
+report:
+  table: table3
+  title: One-step and multi-step displacement prediction error for the elastoplastic beam
 material:
   model: bilinear
   hardening_modulus: 1.0e9  # Pa, H; slope after yield E H / (E + H) = 0.72e9 Pa

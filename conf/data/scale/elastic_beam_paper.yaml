@@ -1,5 +1,7 @@
 # @package _global_
-# Paper Sec. 4.1: 660 / 33 / 33 trajectories of 2002 steps.
+# Paper Sec. 4.1, Table A1: 660 / 33 / 33 trajectories of 2002 steps, 1000-step
+# windows, 230,000 iterations, learning rate 1e-3 -> 1e-5. Not given in the paper and
+# chosen here: batch size 1 window, window stride 1, Piers message passing 1 per step.
 data:
   steps: 2002
   splits:
@@ -7,3 +9,17 @@ data:
     valid: {trajectories: 33}
     test: {trajectories: 33}
     sine: {trajectories: 33}
+train:
+  max_steps: 230000
+  stride: 1
+  val_every: 10000
+  val_horizon: 700
+  gradient_clip: 1.0
+  lr_start: 1.0e-3
+  lr_end: 1.0e-5
+  piers: {window: 1000, batch_size: 1, message_passing: 1}
+  baseline1: {batch_size: 1, message_passing: 10, noise_std: 0.1}
+eval:
+  horizons: [100, 200, 300, 400, 500, 600, 700]
+  starts: [2, 602, 1202]
+  divergence_factor: 10.0

@@ -1,4 +1,6 @@
 # @package _global_
-# Same sizes as the elastic beam (paper Sec. 4.2).
+# As the elastic beam, trained for 350,000 iterations (paper Sec. 4.2).
 defaults:
   - elastic_beam_paper
+train:
+  max_steps: 350000

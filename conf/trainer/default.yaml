@@ -1,0 +1,15 @@
+# Lightning Trainer on the CPU; budgets come from the scene's scale file (train.*).
+_target_: lightning.pytorch.Trainer
+accelerator: cpu
+devices: 1
+max_steps: ${train.max_steps}
+val_check_interval: ${train.val_every}   # in training steps, across epochs
+check_val_every_n_epoch: null
+num_sanity_val_steps: 0
+gradient_clip_val: ${train.gradient_clip}
+gradient_clip_algorithm: norm
+deterministic: true
+log_every_n_steps: 20
+enable_progress_bar: false
+enable_model_summary: false
+default_root_dir: ${paths.output_dir}

@@ -1,0 +1,121 @@
+"""Windows of trajectories for training, and whole trajectories for rollouts.
+
+A window predicting steps s .. s+W-1 carries the displacements of steps s-2 .. s+W
+(the three-step history every feature set may use, plus the step after the last
+prediction, which gives the last target), the loads at s .. s+W-1 and the element
+forces at s-1 (Piers' initial hidden state) and at s+W-1 (the force-loss target).
+Fixed-topology graphs are stacked densely: ``(batch, time, nodes, channels)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import lightning as L
+import numpy as np
+import torch
+from omegaconf import DictConfig
+from torch.utils.data import DataLoader, Dataset
+
+from src.checks import positive_value
+from src.data.h5 import TrajectorySet
+from src.data.store import ensure_split, load_split
+from src.errors import ConfigError
+from src.graphs import graph_from_split
+from src.graphs.statistics import feature_statistics
+
+HISTORY = 3  # displacement steps n-2, n-1, n behind each prediction
+
+
+@dataclass
+class Trajectories:
+    """Whole trajectories of one split as tensors (float64 displacements, so that
+    second differences keep their precision)."""
+
+    displacement: torch.Tensor  # (R, T, N, D)
+    external_force: torch.Tensor  # (R, T, N, D)
+    internal_force: torch.Tensor | None  # (R, T, E, k), where the scene has edge forces
+
+    @classmethod
+    def from_split(cls, data: TrajectorySet) -> "Trajectories":
+        force = data.arrays.get("internal_force")
+        return cls(
+            torch.from_numpy(data["displacement"]).to(torch.float64),
+            torch.from_numpy(data["external_force"].astype(np.float64)),
+            None if force is None else torch.from_numpy(force.astype(np.float64)),
+        )
+
+    @property
+    def steps(self) -> int:
+        return self.displacement.shape[1]
+
+
+class WindowDataset(Dataset):
+    def __init__(self, trajectories: Trajectories, window: int, stride: int) -> None:
+        first, last = HISTORY - 1, trajectories.steps - 1 - window  # need d(s+W)
+        if last < first:
+            raise ConfigError(
+                f"window {window} needs trajectories of at least {window + HISTORY} steps; "
+                f"data have {trajectories.steps}"
+            )
+        n = trajectories.displacement.shape[0]
+        starts = range(first, last + 1, stride)
+        self.index = [(i, s) for i in range(n) for s in starts]
+        self.data, self.window = trajectories, window
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def __getitem__(self, k: int) -> dict[str, torch.Tensor]:
+        i, s = self.index[k]
+        w, d = self.window, self.data
+        item = {
+            "displacement": d.displacement[i, s - 2 : s + w + 1],
+            "external_force": d.external_force[i, s : s + w],
+        }
+        if d.internal_force is not None:
+            item["internal_force_start"] = d.internal_force[i, s - 1]
+            item["internal_force_end"] = d.internal_force[i, s + w - 1]
+        return item
+
+
+class TrajectoryDataModule(L.LightningDataModule):
+    """Loads (generating if needed) a scene's splits and serves training windows."""
+
+    def __init__(
+        self, data: DictConfig, data_dir: str, window: int, stride: int, batch_size: int, eval_splits: list[str]
+    ) -> None:
+        super().__init__()
+        self.data_cfg = data
+        self.data_dir = data_dir
+        self.window = positive_value(window, "model.window", integer=True)
+        self.stride = positive_value(stride, "train.stride", integer=True)
+        self.batch_size = positive_value(batch_size, "model.batch_size", integer=True)
+        self.splits = ["train", "valid", *eval_splits]
+        self.sets: dict[str, TrajectorySet] = {}
+        self._tensors: dict[str, Trajectories] = {}
+        self.graph = None
+        self.statistics: dict[str, tuple[torch.Tensor, torch.Tensor]] = {}
+
+    def prepare_data(self) -> None:
+        for split in self.splits:
+            ensure_split(self.data_cfg, split, self.data_dir)
+
+    def setup(self, stage: str | None = None) -> None:
+        if self.sets:
+            return
+        self.sets = {split: load_split(self.data_cfg, split, self.data_dir) for split in self.splits}
+        self._tensors = {split: Trajectories.from_split(data) for split, data in self.sets.items()}
+        self.graph = graph_from_split(self.data_cfg.scene, self.sets["train"])
+        self.statistics = feature_statistics(self.graph, self.trajectories("train"))
+
+    def trajectories(self, split: str) -> Trajectories:
+        return self._tensors[split]
+
+    def train_dataloader(self) -> DataLoader:
+        windows = WindowDataset(self.trajectories("train"), self.window, self.stride)
+        return DataLoader(windows, batch_size=min(self.batch_size, len(windows)), shuffle=True, drop_last=True)
+
+    def val_dataloader(self) -> DataLoader:
+        windows = WindowDataset(self.trajectories("valid"), self.window, self.window)
+        return DataLoader(windows, batch_size=self.batch_size, shuffle=False)

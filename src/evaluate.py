@@ -1,0 +1,81 @@
+"""Evaluation on the test split: one-step and rollout RMSE at the report horizons,
+timings beside them, and the rollouts themselves saved so that every number in a
+table can be recomputed."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import h5py
+import torch
+from omegaconf import DictConfig
+
+from src.atomic import atomic_path
+from src.data.datamodule import Trajectories
+from src.errors import ConfigError
+from src.metrics import divergence_step, rmse, rollout_rmse
+from src.rollout import one_step, rollout
+from src.scenes import scene_module
+
+
+def rollout_windows(data: Trajectories, starts: list[int], horizon: int) -> Trajectories:
+    """Every test trajectory cut at every start into a window beginning two steps
+    before it, stacked along the trajectory axis, so one batched rollout covers all."""
+
+    def cut(x: torch.Tensor | None) -> torch.Tensor | None:
+        return None if x is None else torch.cat([x[:, s - 2 : s + horizon + 1] for s in starts])
+
+    return Trajectories(cut(data.displacement), cut(data.external_force), cut(data.internal_force))
+
+
+def check_horizons(eval_cfg: DictConfig, steps: int) -> tuple[list[int], list[int]]:
+    horizons, starts = sorted(int(h) for h in eval_cfg.horizons), [int(s) for s in eval_cfg.starts]
+    if min(starts) < 2:
+        raise ConfigError(f"eval.starts={starts}: a rollout needs two recorded steps before its start")
+    if max(starts) + max(horizons) > steps - 1:
+        raise ConfigError(
+            f"eval.horizons up to {max(horizons)} from eval.starts up to {max(starts)} need test trajectories of "
+            f"{max(starts) + max(horizons) + 1} steps; data.steps={steps}"
+        )
+    return horizons, starts
+
+
+def evaluate(
+    module, test: Trajectories, eval_cfg: DictConfig, data_cfg: DictConfig, rollout_file: Path
+) -> dict[str, Any]:
+    horizons, starts = check_horizons(eval_cfg, test.steps)
+    horizon = max(horizons)
+    module.eval()
+
+    pred_one = one_step(module, test)
+    one = rmse(pred_one, test.displacement[:, 3:])
+
+    windows = rollout_windows(test, starts, horizon)
+    begin = time.perf_counter()
+    pred = rollout(module, windows, start=2, steps=horizon)
+    rollout_seconds = time.perf_counter() - begin
+    truth = windows.displacement[:, 3 : 3 + horizon]
+    threshold = float(eval_cfg.divergence_factor) * float(truth.abs().max())
+    diverged = divergence_step(pred, truth, threshold)
+
+    solver_steps = max(starts) + horizon + 1
+    solver_seconds = scene_module(data_cfg.scene).solve_seconds(data_cfg, "test", solver_steps)
+    n_test = test.displacement.shape[0]
+
+    with atomic_path(rollout_file) as tmp, h5py.File(tmp, "w") as f:
+        f["prediction"] = pred.numpy()
+        f["ground_truth"] = truth.numpy()
+        f["trajectory"] = torch.arange(n_test).repeat(len(starts)).numpy()
+        f["start"] = torch.tensor(starts).repeat_interleave(n_test).numpy()
+        f.attrs["note"] = "displacements of rollout steps 1..H after each start; (window, step, node, dof)"
+
+    return {
+        "one_step_rmse": one,
+        "rollout_rmse": rollout_rmse(pred, truth, horizons, diverged),
+        "diverged_at": diverged,
+        "rollout_seconds_per_step": rollout_seconds / (horizon * pred.shape[0]),
+        "solver_seconds_per_step": solver_seconds / (solver_steps * n_test),
+        "rollouts": pred.shape[0],
+    }

@@ -1,0 +1,202 @@
+"""The LightningModule every simulator trains in.
+
+A network (Piers or Baseline I) sees standardised graph inputs one time step at a
+time and predicts standardised accelerations. Training is teacher-forced over a
+window (Algorithm 1, training mode): ground-truth inputs at every step, the hidden
+state carried along. Baseline I trains on windows of one step, which makes this the
+one-step training of GNS / MeshGraphNets. Loss (Eq. 12): c1 * MSE of accelerations
+over free degrees of freedom at all window steps + c2 * MSE of the hidden state
+against the element forces at the window's last step.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import lightning as L
+import torch
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+from torch import nn
+
+from src.errors import ConfigError
+from src.graphs import graph_module
+from src.graphs.statistics import Statistics
+from src.kinematics import acceleration
+from src.metrics import rmse
+from src.models.graph_inputs import StepInputs
+from src.models.normalization import Normalizer
+from src.rollout import rollout
+
+GROUPS = ("node", "force", "edge", "globals")
+
+
+class SimulatorModule(L.LightningModule):
+    def __init__(
+        self,
+        scene: str,
+        net: dict[str, Any],
+        features: dict[str, list[str]],
+        hidden_init: str,
+        loss: dict[str, float],
+        noise: dict[str, float],
+        optimizer: dict[str, float],
+        val_horizon: int,
+        signature: dict[str, Any],
+    ) -> None:
+        super().__init__()
+        self.save_hyperparameters()
+        spec = graph_module(scene)
+        tables = {
+            "node": spec.NODE_FEATURES,
+            "force": spec.NODE_FEATURES,
+            "edge": spec.EDGE_FEATURES,
+            "globals": spec.GLOBAL_FEATURES,
+        }
+        self.features = {g: list(features.get(g) or []) for g in GROUPS}
+        sizes = {}
+        for group in GROUPS:
+            for name in self.features[group]:
+                if name not in tables[group]:
+                    raise ConfigError(
+                        f"model.features.{group} names {name!r}, not a {group} feature of data.scene={scene} "
+                        f"({', '.join(tables[group])})"
+                    )
+            sizes[group] = sum(tables[group][n] for n in self.features[group])
+        net_cfg = OmegaConf.create(net) if not isinstance(net, DictConfig) else net
+        self.net = instantiate(
+            net_cfg,
+            node_in=sizes["node"],
+            force_in=sizes["force"],
+            edge_in=sizes["edge"],
+            global_in=sizes["globals"],
+            out=spec.OUTPUT_SIZE,
+        )
+        if hidden_init not in ("internal_force", "zero"):
+            raise ConfigError(f"model.hidden_init={hidden_init!r} is unknown; expected internal_force or zero")
+        self.norm = nn.ModuleDict({g: Normalizer(sizes[g]) for g in GROUPS})
+        self.norm["acceleration"] = Normalizer(spec.OUTPUT_SIZE)
+        self.norm["hidden"] = Normalizer(max(self.net.hidden_size, 0))
+        # Training noise std per degree of freedom: noise.std x the std of one step's
+        # displacement change in the training data.
+        self.register_buffer("noise_scale", torch.zeros(spec.OUTPUT_SIZE, dtype=torch.float64))
+        self.graph = None
+
+    # --- data -> standardised inputs -------------------------------------------------
+
+    def attach(self, graph, statistics: Statistics | None = None) -> None:
+        """Give the module its scene's graph, and fit the normalisers when training
+        starts from scratch (a checkpoint brings its own statistics)."""
+        self.graph = graph
+        if statistics is None:
+            return
+        for group in GROUPS:
+            names = self.features[group]
+            if names:
+                self.norm[group].fit(
+                    torch.cat([statistics[n][0] for n in names]), torch.cat([statistics[n][1] for n in names])
+                )
+        self.norm["acceleration"].fit(*statistics["acceleration"])
+        self.noise_scale.copy_(self.hparams.noise["std"] * statistics["velocity"][1] * graph.dt)
+        if self.net.hidden_size and "hidden" in statistics:
+            self.norm["hidden"].fit(*statistics["hidden"])
+
+    def step_inputs(self, history: torch.Tensor, force: torch.Tensor) -> StepInputs:
+        """``history (..., 3, N, D)`` (steps n-2, n-1, n) and loads ``(..., N, D)``."""
+        g = self.graph
+        lead = history.shape[:-3]
+        named = {
+            "node": g.node_features(history, force),
+            "edge": g.edge_features(history),
+            "globals": g.global_features(lead, history.dtype),
+        }
+        named["force"] = named["node"]
+
+        items = {"node": g.n_nodes, "force": g.n_nodes, "edge": g.n_edges}
+
+        def assemble(group: str) -> torch.Tensor:
+            names = self.features[group]
+            if names:
+                x = torch.cat([named[group][n] for n in names], -1)
+            else:  # an empty group still has its batch and item axes
+                x = history.new_zeros(*lead, *([items[group]] if group in items else []), 0)
+            return self.norm[group](x)
+
+        return StepInputs(
+            assemble("node"), assemble("force"), assemble("edge"), assemble("globals"), g.senders, g.receivers
+        )
+
+    def initial_hidden(self, internal_force: torch.Tensor | None, batch: int) -> torch.Tensor:
+        size = self.net.hidden_size
+        if size and self.hparams.hidden_init == "internal_force" and internal_force is not None:
+            return self.norm["hidden"](self.graph.hidden_state(internal_force))
+        return torch.zeros(batch, self.graph.n_edges, size, device=self.device)
+
+    def unroll(self, inputs: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Standardised accelerations ``(B, W, N, D)`` for teacher-forced inputs with a
+        time axis, and the hidden state after the last step."""
+        return self.net.unroll(inputs, hidden)
+
+    # --- training ---------------------------------------------------------------------
+
+    def window_loss(self, batch: dict[str, torch.Tensor], train: bool) -> dict[str, torch.Tensor]:
+        g = self.graph
+        d = batch["displacement"]
+        w = d.shape[1] - 3
+        correction = 0.0
+        if train and self.hparams.noise["std"] > 0:
+            d, correction = self._add_noise(d)
+        history = torch.stack([d[:, 0:w], d[:, 1 : w + 1], d[:, 2 : w + 2]], dim=2)
+        target = acceleration(d[:, 1 : w + 1], d[:, 2 : w + 2], d[:, 3 : w + 3], g.dt) + correction
+        inputs = self.step_inputs(history, batch["external_force"])
+        hidden = self.initial_hidden(batch.get("internal_force_start"), d.shape[0])
+        pred, hidden = self.unroll(inputs, hidden)
+        free = ~g.fixed
+        losses = {"acc": ((pred - self.norm["acceleration"](target)) ** 2)[..., free].mean()}
+        weights = self.hparams.loss
+        total = weights["acc_weight"] * losses["acc"]
+        if weights["force_weight"] > 0:
+            target_force = self.norm["hidden"](g.hidden_state(batch["internal_force_end"]))
+            losses["force"] = ((hidden - target_force) ** 2).mean()
+            total = total + weights["force_weight"] * losses["force"]
+        losses["loss"] = total
+        return losses
+
+    def _add_noise(self, d: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """MeshGraphNets' training noise for one-step windows: Gaussian noise on the
+        current displacement of free degrees of freedom, fresh every batch, with the
+        target corrected by (1 - gamma) of it, so the model learns to pull a noisy
+        state back towards the data."""
+        if d.shape[1] != 4:
+            raise ConfigError("model.noise.std > 0 is defined for one-step training (model.window=1)")
+        g = self.graph
+        eps = torch.randn_like(d[:, 2]) * self.noise_scale.to(d.dtype) * (~g.fixed)
+        noisy = d.clone()
+        noisy[:, 2] += eps
+        correction = (1.0 - self.hparams.noise["gamma"]) * eps / g.dt**2
+        return noisy, correction[:, None]
+
+    def training_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> torch.Tensor:
+        losses = self.window_loss(batch, train=True)
+        for name, value in losses.items():
+            self.log(f"train/{name}", value, prog_bar=name == "loss", batch_size=batch["displacement"].shape[0])
+        return losses["loss"]
+
+    def validation_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
+        losses = self.window_loss(batch, train=False)
+        self.log("val/loss", losses["loss"], batch_size=batch["displacement"].shape[0])
+
+    def on_validation_epoch_end(self) -> None:
+        data = self.trainer.datamodule.trajectories("valid")
+        steps = min(self.hparams.val_horizon, data.steps - 3)
+        pred = rollout(self, data, start=2, steps=steps)
+        self.log("val/rollout_rmse", rmse(pred, data.displacement[:, 3 : 3 + steps]))
+
+    def configure_optimizers(self):
+        opt = self.hparams.optimizer
+        adam = torch.optim.Adam(self.parameters(), lr=opt["lr_start"])
+        total = max(int(self.trainer.max_steps), 1)
+        ratio = opt["lr_end"] / opt["lr_start"]
+        # Exponential decay from lr_start to lr_end over the run (paper Sec. 4).
+        schedule = torch.optim.lr_scheduler.LambdaLR(adam, lambda step: ratio ** min(step / total, 1.0))
+        return {"optimizer": adam, "lr_scheduler": {"scheduler": schedule, "interval": "step"}}

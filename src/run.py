@@ -1,0 +1,179 @@
+"""One training + evaluation run, composed by Hydra.
+
+    python -m src.run model=piers data=elastic_beam [ablation=zero_hidden] [scale=tiny]
+    python -m src.run experiment=table2            # all four models, a multirun
+
+Trains with Lightning, evaluates the best checkpoint on the test split and writes
+``metrics.json`` and ``rollouts.h5`` into the run folder (results/runs/...).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import platform
+import time
+from pathlib import Path
+from typing import Any
+
+import hydra
+import lightning as L
+import numpy as np
+import torch
+from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+
+from src import provenance
+from src.atomic import write_text
+from src.cli import user_errors
+from src.data.datamodule import TrajectoryDataModule
+from src.errors import ConfigError
+from src.evaluate import evaluate
+from src.models.module import SimulatorModule
+
+log = logging.getLogger(__name__)
+
+
+def check_combination(cfg: DictConfig) -> None:
+    """Refuse model / ablation / scene combinations the paper does not define."""
+    ablation = cfg.ablation
+    if cfg.model.name not in ablation.applies_to:
+        raise ConfigError(
+            f"ablation={ablation.name} modifies {', '.join(ablation.applies_to)}; "
+            f"model={cfg.model.name} has no edge hidden state or force loss to ablate"
+        )
+    if ablation.needs_edge_forces and not cfg.data.edge_forces:
+        raise ConfigError(
+            f"ablation={ablation.name} ({ablation.label}) removes the internal-force loss, "
+            f"but data={cfg.data.name} has no internal forces along edges, so it is not defined there"
+        )
+
+
+def signature(cfg: DictConfig, dm: TrajectoryDataModule) -> dict[str, Any]:
+    """What a checkpoint must match to be used with this data and model."""
+    topo = hashlib.sha256()
+    for name in ("reference", "senders", "receivers", "fixed"):
+        topo.update(getattr(dm.graph, name).numpy().tobytes())
+    return {
+        "data": str(cfg.data.name),
+        "scene": str(cfg.data.scene),
+        "topology": topo.hexdigest()[:16],
+        "model": str(cfg.model.name),
+        "features": OmegaConf.to_container(cfg.model.features, resolve=True),
+    }
+
+
+def check_checkpoint(path: str, expected: dict[str, Any]) -> None:
+    try:
+        stored = torch.load(path, map_location="cpu", weights_only=False)["hyper_parameters"]["signature"]
+    except FileNotFoundError:
+        raise ConfigError(f"ckpt_path={path}: no such checkpoint") from None
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is "not a checkpoint"
+        raise ConfigError(f"ckpt_path={path}: not a checkpoint of this harness ({type(exc).__name__})") from None
+    for key, want in expected.items():
+        if stored.get(key) != want:
+            raise ConfigError(f"ckpt_path={path} was trained with {key}={stored.get(key)!r}; this run has {want!r}")
+
+
+def build_module(cfg: DictConfig, dm: TrajectoryDataModule) -> SimulatorModule:
+    m = cfg.model
+    return SimulatorModule(
+        scene=str(cfg.data.scene),
+        net=OmegaConf.to_container(m.net, resolve=True),
+        features=OmegaConf.to_container(m.features, resolve=True),
+        hidden_init=str(m.hidden_init),
+        loss=OmegaConf.to_container(m.loss, resolve=True),
+        noise=OmegaConf.to_container(m.noise, resolve=True),
+        optimizer={"lr_start": float(cfg.train.lr_start), "lr_end": float(cfg.train.lr_end)},
+        val_horizon=int(cfg.train.val_horizon),
+        signature=signature(cfg, dm),
+    )
+
+
+def train_and_evaluate(cfg: DictConfig) -> dict[str, Any]:
+    check_combination(cfg)
+    out = Path(cfg.paths.output_dir)
+    L.seed_everything(int(cfg.seed), workers=True)
+    if cfg.threads:
+        torch.set_num_threads(int(cfg.threads))
+    dm = TrajectoryDataModule(
+        cfg.data,
+        cfg.paths.data_dir,
+        int(cfg.model.window),
+        int(cfg.train.stride),
+        int(cfg.model.batch_size),
+        eval_splits=["test"],
+    )
+    dm.prepare_data()
+    dm.setup()
+    module = build_module(cfg, dm)
+    if cfg.ckpt_path:
+        check_checkpoint(cfg.ckpt_path, module.hparams.signature)
+    module.attach(dm.graph, dm.statistics)
+
+    callbacks = [instantiate(c) for c in (cfg.callbacks or {}).values()]
+    loggers = [instantiate(c) for c in (cfg.logger or {}).values()]
+    trainer: L.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
+    begin = time.perf_counter()
+    trainer.fit(module, datamodule=dm, ckpt_path=cfg.ckpt_path)
+    train_seconds = time.perf_counter() - begin
+
+    best = trainer.checkpoint_callback.best_model_path if trainer.checkpoint_callback else ""
+    if best:
+        module = SimulatorModule.load_from_checkpoint(best, map_location="cpu")
+        module.attach(dm.graph)
+    results = evaluate(module, dm.trajectories("test"), cfg.eval, cfg.data, out / "rollouts.h5")
+    metrics = {
+        "scene": str(cfg.data.name),
+        "scale": str(cfg.scale.name),
+        "model": str(cfg.model.name),
+        "ablation": str(cfg.ablation.name),
+        "label": str(cfg.ablation.label or cfg.model.label),
+        "seed": int(cfg.seed),
+        **results,
+        "train_seconds": train_seconds,
+        "train_steps": int(trainer.global_step),
+        "best_checkpoint": Path(best).name if best else None,
+        "parameters": sum(p.numel() for p in module.net.parameters()),
+        "data_hashes": {split: data.attrs["config_hash"] for split, data in dm.sets.items()},
+        "config": OmegaConf.to_container(cfg, resolve=True),
+        "commit": provenance.git_commit(),
+        "machine": provenance.machine(),
+        "versions": {
+            "python": platform.python_version(),
+            "torch": torch.__version__,
+            "lightning": L.__version__,
+            "numpy": np.__version__,
+        },
+        "threads": torch.get_num_threads(),
+        "date": provenance.now(),
+    }
+    write_text(out / "metrics.json", json.dumps(metrics, indent=2))
+    horizons = ", ".join(
+        f"{h}: {v:.3e}" if v is not None else f"{h}: diverged" for h, v in metrics["rollout_rmse"].items()
+    )
+    log.info(f"{metrics['label']} on {metrics['scene']}: 1-step {metrics['one_step_rmse']:.3e}; rollout {horizons}")
+    log.info(f"trained {train_seconds:.0f} s; wrote {out / 'metrics.json'}")
+    return metrics
+
+
+@hydra.main(version_base="1.3", config_path="../conf", config_name="run")
+@user_errors
+def main(cfg: DictConfig) -> float | None:
+    multirun = HydraConfig.get().mode == RunMode.MULTIRUN
+    try:
+        metrics = train_and_evaluate(cfg)
+    except ConfigError as exc:
+        if multirun:  # one undefined combination must not stop the others
+            log.warning(f"skipped: {exc}")
+            write_text(Path(cfg.paths.output_dir) / "skipped.txt", f"{exc}\n")
+            return None
+        raise
+    return metrics["rollout_rmse"].get(str(cfg.optimized_horizon))  # what a sweeper minimises
+
+
+if __name__ == "__main__":
+    main()

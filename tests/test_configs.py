@@ -1,0 +1,87 @@
+"""Every config composes; undefined model / ablation / scene combinations are refused."""
+
+from __future__ import annotations
+
+import itertools
+
+import pytest
+from omegaconf import OmegaConf
+
+from src.errors import ConfigError
+from src.provenance import ROOT
+from src.run import check_combination
+from tests.conftest import compose_config
+
+SCENES = sorted(p.stem for p in (ROOT / "conf" / "data").glob("*.yaml"))
+MODELS = sorted(p.stem for p in (ROOT / "conf" / "model").glob("*.yaml"))
+ABLATIONS = sorted(p.stem for p in (ROOT / "conf" / "ablation").glob("*.yaml"))
+SCALES = sorted(p.stem for p in (ROOT / "conf" / "scale").glob("*.yaml"))
+EXPERIMENTS = sorted(p.stem for p in (ROOT / "conf" / "experiment").glob("*.yaml"))
+
+
+def defined(model: str, ablation: str, scene_cfg) -> bool:
+    cfg = compose_config("run", [f"model={model}", f"ablation={ablation}", f"data={scene_cfg}", "paths.output_dir=/x"])
+    return model in cfg.ablation.applies_to and (not cfg.ablation.needs_edge_forces or cfg.data.edge_forces)
+
+
+@pytest.mark.parametrize("scene, scale", list(itertools.product(SCENES, SCALES)))
+def test_every_scene_and_scale_composes_for_generation_and_runs(scene, scale):
+    for name, extra in (("generate", []), ("run", ["paths.output_dir=/x"])):
+        cfg = compose_config(name, [f"data={scene}", f"scale={scale}", *extra])
+        OmegaConf.to_container(cfg.data, resolve=True, throw_on_missing=True)
+        assert cfg.data.name == scene and cfg.scale.name == scale
+
+
+@pytest.mark.parametrize("scene, model, ablation", list(itertools.product(SCENES, MODELS, ABLATIONS)))
+def test_every_defined_combination_composes_and_the_rest_is_refused(scene, model, ablation):
+    cfg = compose_config("run", [f"data={scene}", f"model={model}", f"ablation={ablation}", "paths.output_dir=/x"])
+    resolved = OmegaConf.to_container(cfg, resolve=True, throw_on_missing=True)
+    assert resolved["model"]["name"] == model
+    if defined(model, ablation, scene):
+        check_combination(cfg)
+    else:
+        with pytest.raises(ConfigError, match=f"ablation={ablation}"):
+            check_combination(cfg)
+
+
+def test_ablations_patch_piers_only_where_they_should():
+    base = compose_config("run", ["model=piers", "paths.output_dir=/x"])
+    zero = compose_config("run", ["model=piers", "ablation=zero_hidden", "paths.output_dir=/x"])
+    no_force = compose_config("run", ["model=piers", "ablation=no_force_loss", "paths.output_dir=/x"])
+    assert base.model.hidden_init == "internal_force" and base.model.loss.force_weight == 0.01
+    assert zero.model.hidden_init == "zero" and zero.model.loss.force_weight == 0.01
+    assert no_force.model.hidden_init == "internal_force" and no_force.model.loss.force_weight == 0.0
+
+
+def test_baseline_three_is_refused_on_a_scene_without_edge_forces():
+    cfg = compose_config("run", ["ablation=no_force_loss", "data.edge_forces=false", "paths.output_dir=/x"])
+    with pytest.raises(ConfigError, match="has no internal forces along edges"):
+        check_combination(cfg)
+
+
+@pytest.mark.parametrize("experiment", EXPERIMENTS)
+def test_experiments_are_multiruns_over_all_four_models(experiment):
+    cfg = compose_config("run", [f"experiment={experiment}", "paths.output_dir=/x"], return_hydra_config=True)
+    assert cfg.hydra.mode.name == "MULTIRUN"
+    params = cfg.hydra.sweeper.params
+    pairs = [(m, a) for m in params.model.split(",") for a in params.ablation.split(",")]
+    labels = set()
+    for model, ablation in pairs:
+        run = compose_config(
+            "run", [f"experiment={experiment}", f"model={model}", f"ablation={ablation}", "paths.output_dir=/x"]
+        )
+        if defined(model, ablation, run.data.name):
+            labels.add(run.ablation.label or run.model.label)
+    assert labels == {"Piers", "Baseline I", "Baseline II", "Baseline III"}
+
+
+def test_paper_scale_carries_the_paper_hyperparameters():
+    cfg = compose_config("run", ["scale=paper", "paths.output_dir=/x"])
+    assert cfg.model.window == 1000 and cfg.train.max_steps == 230000
+    assert (cfg.train.lr_start, cfg.train.lr_end) == (1e-3, 1e-5)
+    assert (cfg.model.loss.acc_weight, cfg.model.loss.force_weight) == (1.0, 0.01)
+    assert cfg.data.splits.train.trajectories == 660 and cfg.data.steps == 2002
+    plastic = compose_config("run", ["scale=paper", "data=elastoplastic_beam", "paths.output_dir=/x"])
+    assert plastic.train.max_steps == 350000
+    baseline = compose_config("run", ["scale=paper", "model=baseline1", "paths.output_dir=/x"])
+    assert baseline.model.net.message_passing == 10 and baseline.model.window == 1

@@ -1,0 +1,273 @@
+"""The harness end to end at the tiny scale: training, rollouts, metrics, reports,
+checkpoints, and the errors a bad model, checkpoint or horizon produces."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import h5py
+import numpy as np
+import pytest
+import torch
+
+from src.data.datamodule import TrajectoryDataModule, WindowDataset
+from src.errors import ConfigError, DataError
+from src.evaluate import rollout_windows
+from src.kinematics import acceleration
+from src.models.module import SimulatorModule
+from src.provenance import ROOT
+from src.report import collect, write_tables
+from src.rollout import rollout
+from src.run import build_module, check_checkpoint, signature, train_and_evaluate
+from tests.conftest import compose_config
+
+VARIANTS = {
+    "Piers": ["model=piers"],
+    "Baseline I": ["model=baseline1"],
+    "Baseline II": ["model=piers", "ablation=zero_hidden"],
+    "Baseline III": ["model=piers", "ablation=no_force_loss"],
+}
+
+
+@pytest.fixture(scope="module")
+def data_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("data")
+
+
+def run_config(tmp_path, data_dir, *overrides):
+    cfg = compose_config(
+        "run", ["scale=tiny", f"paths.data_dir={data_dir}", *overrides, f"paths.output_dir={tmp_path}"]
+    )
+    return cfg
+
+
+def datamodule(cfg):
+    dm = TrajectoryDataModule(
+        cfg.data, cfg.paths.data_dir, int(cfg.model.window), int(cfg.train.stride), int(cfg.model.batch_size), ["test"]
+    )
+    dm.prepare_data()
+    dm.setup()
+    return dm
+
+
+@pytest.fixture(scope="module")
+def finished_runs(tmp_path_factory, data_dir):
+    """One tiny training + evaluation per model of Table 2."""
+    root = tmp_path_factory.mktemp("runs")
+    runs = {}
+    for label, overrides in VARIANTS.items():
+        out = root / label.replace(" ", "_")
+        cfg = run_config(out, data_dir, *overrides)
+        runs[label] = (cfg, train_and_evaluate(cfg), out)
+    return runs
+
+
+def test_every_model_trains_rolls_out_and_writes_metrics(finished_runs):
+    for label, (cfg, metrics, out) in finished_runs.items():
+        saved = json.loads((out / "metrics.json").read_text())
+        assert saved["label"] == label and saved["train_steps"] == cfg.train.max_steps
+        assert set(saved["rollout_rmse"]) == {"10", "20", "40"}
+        assert saved["one_step_rmse"] > 0 and saved["solver_seconds_per_step"] > 0
+        assert saved["config"]["model"]["name"] == cfg.model.name and saved["commit"]
+        with h5py.File(out / "rollouts.h5") as f:
+            n_windows = cfg.data.splits.test.trajectories * len(cfg.eval.starts)
+            assert f["prediction"].shape == f["ground_truth"].shape == (n_windows, 40, 11, 3)
+            # Each reported RMSE can be recomputed from the saved rollouts.
+            pred, truth = f["prediction"][()], f["ground_truth"][()]
+        for h, value in saved["rollout_rmse"].items():
+            if value is not None:
+                assert value == pytest.approx(np.sqrt(np.mean((pred[:, : int(h)] - truth[:, : int(h)]) ** 2)))
+        assert (out / "checkpoints" / "last.ckpt").exists() and list((out / "tensorboard").iterdir())
+
+
+def test_fixed_degrees_of_freedom_stay_fixed_in_rollouts(finished_runs):
+    for _, (cfg, _, out) in finished_runs.items():
+        with h5py.File(out / "rollouts.h5") as f:
+            pred = f["prediction"][()]
+        boundary = np.array([[1, 1, 0]] + [[0, 0, 0]] * 9 + [[0, 1, 0]], bool)
+        assert np.all(pred[:, :, boundary] == 0.0)
+
+
+def test_report_builds_a_table_from_the_runs(finished_runs, tmp_path):
+    runs_dir = next(iter(finished_runs.values()))[2].parent
+    df, incomplete = collect(runs_dir)
+    assert sorted(df["label"]) == sorted(VARIANTS) and not incomplete
+    written = write_tables(df, incomplete, tmp_path)
+    assert [p.name for p in written] == ["table2_tiny.md"]
+    text = written[0].read_text()
+    for label in VARIANTS:
+        assert f"| {label}" in text
+    assert "train (s)" in text and "solver (ms/step)" in text and "commits:" in text
+    assert (tmp_path / "elastic_beam" / "table2_tiny.csv").exists()
+    assert (tmp_path / "elastic_beam" / "table2_tiny.tex").exists()
+
+
+def test_checkpoint_reloads_and_gives_the_same_predictions(finished_runs):
+    cfg, metrics, out = finished_runs["Piers"]
+    dm = datamodule(cfg)
+    module = SimulatorModule.load_from_checkpoint(str(out / "checkpoints" / metrics["best_checkpoint"]))
+    module.attach(dm.graph)
+    windows = rollout_windows(dm.trajectories("test"), list(cfg.eval.starts), max(cfg.eval.horizons))
+    with h5py.File(out / "rollouts.h5") as f:
+        saved = torch.from_numpy(f["prediction"][()])
+    assert torch.equal(rollout(module, windows, 2, max(cfg.eval.horizons)), saved)
+    # The standardisation statistics travel inside the checkpoint.
+    assert torch.equal(module.norm["acceleration"].mean, dm.statistics["acceleration"][0])
+
+
+class Oracle(torch.nn.Module):
+    """Returns the recorded accelerations (standardised) step by step."""
+
+    hidden_size = 0
+
+    def __init__(self, accelerations):
+        super().__init__()
+        self.accelerations, self.k = accelerations, 0
+
+    def step(self, inputs, hidden):
+        out = self.accelerations[:, self.k]
+        self.k += 1
+        return out, hidden
+
+
+def test_rollout_of_exact_accelerations_reproduces_the_ground_truth(tmp_path, data_dir):
+    cfg = run_config(tmp_path, data_dir, "model=piers")
+    dm = datamodule(cfg)
+    module = build_module(cfg, dm)
+    module.attach(dm.graph, dm.statistics)
+    test = dm.trajectories("test")
+    d = test.displacement
+    steps = test.steps - 3
+    exact = acceleration(d[:, 1:-2], d[:, 2:-1], d[:, 3:], dm.graph.dt)
+    module.net = Oracle(module.norm["acceleration"](exact))
+    pred = rollout(module, test, 2, steps)
+    # Only the float32 standardisation of the accelerations separates them.
+    assert (pred - d[:, 3:]).abs().max() < 1e-6 * d.abs().max()
+
+
+def test_loss_decreases_when_overfitting_one_batch(tmp_path, data_dir):
+    cfg = run_config(tmp_path, data_dir, "model=piers")
+    dm = datamodule(cfg)
+    torch.manual_seed(0)
+    module = build_module(cfg, dm)
+    module.attach(dm.graph, dm.statistics)
+    batch = next(iter(torch.utils.data.DataLoader(WindowDataset(dm.trajectories("train"), 10, 10), batch_size=4)))
+    opt = torch.optim.Adam(module.parameters(), lr=3e-3)
+    losses = []
+    for _ in range(60):
+        loss = module.window_loss(batch, train=True)["loss"]
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        losses.append(loss.item())
+    assert losses[-1] < 0.2 * losses[0]
+
+
+def test_checkpoint_from_another_scene_or_feature_set_is_refused(finished_runs, tmp_path, data_dir):
+    cfg, _, out = finished_runs["Piers"]
+    ckpt = str(out / "checkpoints" / "last.ckpt")
+    dm = datamodule(cfg)
+    expected = signature(cfg, dm)
+    check_checkpoint(ckpt, expected)
+    with pytest.raises(ConfigError, match="was trained with data='elastic_beam'"):
+        check_checkpoint(ckpt, {**expected, "data": "elastoplastic_beam"})
+    with pytest.raises(ConfigError, match="was trained with features="):
+        check_checkpoint(ckpt, {**expected, "features": {"node": ["displacement"]}})
+    with pytest.raises(ConfigError, match="was trained with model='piers'"):
+        check_checkpoint(ckpt, signature(run_config(tmp_path, data_dir, "model=baseline1"), dm))
+    with pytest.raises(ConfigError, match="no such checkpoint"):
+        check_checkpoint(str(tmp_path / "missing.ckpt"), expected)
+    (tmp_path / "junk.ckpt").write_bytes(b"junk")
+    with pytest.raises(ConfigError, match="not a checkpoint of this harness"):
+        check_checkpoint(str(tmp_path / "junk.ckpt"), expected)
+
+
+def test_impossible_window_or_horizon_is_refused(tmp_path, data_dir):
+    with pytest.raises(ConfigError, match="window 500 needs trajectories of at least 503 steps"):
+        cfg = run_config(tmp_path, data_dir, "train.piers.window=500")
+        datamodule(cfg).train_dataloader()
+    cfg = run_config(tmp_path, data_dir, "eval.horizons=[100]")
+    with pytest.raises(ConfigError, match="eval.horizons up to 100"):
+        train_and_evaluate(cfg)
+
+
+def test_unknown_feature_name_is_refused(tmp_path, data_dir):
+    cfg = run_config(tmp_path, data_dir, "model.features.node=[displacement,stress]")
+    with pytest.raises(ConfigError, match="model.features.node names 'stress'"):
+        build_module(cfg, datamodule(run_config(tmp_path, data_dir)))
+
+
+def test_missing_data_file_is_named(tmp_path):
+    from src.data.h5 import read_split
+    from src.scenes.beam import SCHEMA
+
+    with pytest.raises(DataError, match="data file not found"):
+        read_split(tmp_path / "absent.h5", SCHEMA, {})
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["model=transformer"], "Could not find 'model/transformer'"),
+        (["data=tower"], "Could not find 'data/tower'"),
+        (["ablation=no_gru"], "Could not find 'ablation/no_gru'"),
+        (["model=baseline1", "ablation=zero_hidden"], "error: ablation=zero_hidden modifies piers"),
+        (["ckpt_path=/nonexistent.ckpt"], "error: ckpt_path=/nonexistent.ckpt: no such checkpoint"),
+    ],
+)
+def test_command_line_errors_name_the_culprit(tmp_path, data_dir, args, message):
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "src.run",
+            "scale=tiny",
+            f"paths.data_dir={data_dir}",
+            f"hydra.run.dir={tmp_path}",
+            *args,
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode != 0 and message in done.stderr
+    if message.startswith("error:"):
+        assert done.returncode == 2 and done.stderr.strip().splitlines()[-1].startswith("error:")
+
+
+def test_table_experiment_runs_as_a_multirun_and_skips_undefined_pairs(tmp_path, data_dir):
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "src.run",
+            "experiment=table2",
+            "scale=tiny",
+            f"paths.data_dir={data_dir}",
+            f"paths.results_dir={tmp_path}",
+            "train.max_steps=2",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    runs = tmp_path / "runs" / "elastic_beam" / "tiny"
+    assert sorted(p.parent.parent.name for p in runs.glob("*/seed0/metrics.json")) == [
+        "baseline1-none",
+        "piers-no_force_loss",
+        "piers-none",
+        "piers-zero_hidden",
+    ]
+    assert sorted(p.parent.parent.name for p in runs.glob("*/seed0/skipped.txt")) == [
+        "baseline1-no_force_loss",
+        "baseline1-zero_hidden",
+    ]
+
+
+def test_runs_are_deterministic(tmp_path, data_dir):
+    one = train_and_evaluate(run_config(tmp_path / "a", data_dir, "model=piers"))
+    two = train_and_evaluate(run_config(tmp_path / "b", data_dir, "model=piers"))
+    assert one["one_step_rmse"] == two["one_step_rmse"] and one["rollout_rmse"] == two["rollout_rmse"]
