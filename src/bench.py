@@ -1,18 +1,25 @@
 """Benchmarks that print the figures the issues ask for and keep them in results/bench/.
 
     python -m src.bench generate [data=elastic_beam] [scale=paper] [other overrides]
+    python -m src.bench train [--iterations 20] [model=piers] [data=elastic_beam] [scale=default]
 
 ``generate`` makes every split of a scene in a scratch folder (the cache is never
-used) and reports trajectory-steps per second.
+used) and reports trajectory-steps per second. ``train`` times training iterations
+of a model at a scene's configuration and sets the achieved FLOP rate (FLOPs counted
+from the sizes of the layers each step runs) beside the fp32 matrix-multiply rate of
+the same machine, measured in the same run.
 """
+
 from __future__ import annotations
 
+import argparse
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 import pandas as pd
+import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig, open_dict
 
@@ -20,7 +27,6 @@ from src import provenance
 from src.atomic import write_text
 from src.cli import user_errors
 from src.data.store import ensure_split
-from src.errors import ConfigError
 
 CONF = provenance.ROOT / "conf"
 
@@ -30,7 +36,7 @@ def compose_config(name: str, overrides: list[str]) -> DictConfig:
         return compose(name, overrides=overrides)
 
 
-def bench_generate(overrides: list[str]) -> pd.DataFrame:
+def bench_generate(overrides: list[str], options: argparse.Namespace) -> pd.DataFrame:
     cfg = compose_config("generate", ["data=elastic_beam", "scale=paper", *overrides])
     rows = []
     with tempfile.TemporaryDirectory() as scratch:
@@ -51,21 +57,126 @@ def bench_generate(overrides: list[str]) -> pd.DataFrame:
     print(table.to_string(index=False, float_format=lambda v: f"{v:,.1f}"))
     rate = total.trajectories * steps / total.seconds
     print(f"total: {int(total.trajectories)} trajectories in {total.seconds:.1f} s = {rate:,.0f} trajectory-steps/s")
-    return pd.DataFrame([{
-        "scene": cfg.data.name,
-        "scale": cfg.scale.name,
-        "trajectories": int(total.trajectories),
-        "steps": steps,
-        "seconds": round(float(total.seconds), 2),
-        "traj_steps_per_s": round(float(rate)),
-        "command": "python -m src.bench generate " + " ".join(overrides),
-        "commit": provenance.git_commit(),
-        "machine": provenance.machine(),
-        "date": provenance.now(),
-    }])
+    return pd.DataFrame(
+        [
+            {
+                "scene": cfg.data.name,
+                "scale": cfg.scale.name,
+                "trajectories": int(total.trajectories),
+                "steps": steps,
+                "seconds": round(float(total.seconds), 2),
+                "traj_steps_per_s": round(float(rate)),
+                "command": "python -m src.bench generate " + " ".join(overrides),
+                "commit": provenance.git_commit(),
+                "machine": provenance.machine(),
+                "date": provenance.now(),
+            }
+        ]
+    )
 
 
-BENCHES = {"generate": (bench_generate, "generate.csv")}
+def matmul_rate(size: int = 2048, repeats: int = 10) -> float:
+    """Best fp32 matrix-multiply rate in FLOP/s: the practical peak of this machine."""
+    a, b = torch.randn(size, size), torch.randn(size, size)
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        a @ b
+        best = min(best, time.perf_counter() - start)
+    return 2 * size**3 / best
+
+
+def count_flops(module: torch.nn.Module, run) -> int:
+    """Multiply-add FLOPs of every Linear and GRU call made by ``run()``, from the
+    layer sizes and the number of rows (and time steps) each call processes."""
+    total = 0
+
+    def linear(mod, inputs, output):
+        nonlocal total
+        total += 2 * inputs[0].numel() // mod.in_features * mod.in_features * mod.out_features
+
+    def gru(mod, inputs, output):
+        nonlocal total
+        rows_times_steps = inputs[0].numel() // mod.input_size
+        total += 2 * rows_times_steps * (mod.input_size + mod.hidden_size) * 3 * mod.hidden_size
+
+    hooks = [m.register_forward_hook(linear) for m in module.modules() if isinstance(m, torch.nn.Linear)]
+    hooks += [m.register_forward_hook(gru) for m in module.modules() if isinstance(m, torch.nn.GRU)]
+    with torch.no_grad():
+        run()
+    for h in hooks:
+        h.remove()
+    return total
+
+
+def bench_train(overrides: list[str], options: argparse.Namespace) -> pd.DataFrame:
+    from src.data.datamodule import TrajectoryDataModule
+    from src.run import build_module
+
+    cfg = compose_config("run", ["model=piers", "data=elastic_beam", "scale=default", "paths.output_dir=.", *overrides])
+    iterations = options.iterations
+    dm = TrajectoryDataModule(
+        cfg.data, cfg.paths.data_dir, int(cfg.model.window), int(cfg.train.stride), int(cfg.model.batch_size), ["test"]
+    )
+    dm.prepare_data()
+    dm.setup()
+    module = build_module(cfg, dm)
+    module.attach(dm.graph, dm.statistics)
+    opt = torch.optim.Adam(module.parameters(), lr=1e-4)
+    batches = iter(dm.train_dataloader())
+    batch = next(batches)
+    forward = count_flops(module.net, lambda: module.window_loss(batch, train=True))
+    flops_per_iteration = 3 * forward  # backward costs about twice the forward pass
+    peak = matmul_rate()
+
+    def step(b):
+        loss = module.window_loss(b, train=True)["loss"]
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+
+    step(batch)  # warm-up
+    seconds = float("inf")
+    for _ in range(3):  # best of three: shared machines are noisy
+        start = time.perf_counter()
+        for _ in range(iterations):
+            step(batch)
+        seconds = min(seconds, time.perf_counter() - start)
+    peak = max(peak, matmul_rate())
+    window_steps = iterations * batch["external_force"].shape[0] * batch["external_force"].shape[1]
+    achieved = flops_per_iteration * iterations / seconds
+    print(
+        f"train {cfg.model.name} on {cfg.data.name} ({cfg.scale.name} scale): batch "
+        f"{batch['external_force'].shape[0]} x window {batch['external_force'].shape[1]}, {iterations} iterations"
+    )
+    print(
+        f"  {window_steps / seconds:,.0f} window-steps/s, {achieved / 1e9:.1f} GFLOP/s achieved; "
+        f"fp32 matmul {peak / 1e9:.1f} GFLOP/s; fraction {achieved / peak:.1%} (threads {torch.get_num_threads()})"
+    )
+    return pd.DataFrame(
+        [
+            {
+                "scene": cfg.data.name,
+                "scale": cfg.scale.name,
+                "model": cfg.model.name,
+                "batch": int(batch["external_force"].shape[0]),
+                "window": int(batch["external_force"].shape[1]),
+                "window_steps_per_s": round(window_steps / seconds),
+                "gflops_achieved": round(achieved / 1e9, 2),
+                "gflops_matmul_peak": round(peak / 1e9, 2),
+                "fraction_of_peak": round(achieved / peak, 4),
+                "threads": torch.get_num_threads(),
+                "torch": torch.__version__,
+                "command": "python -m src.bench train " + " ".join(overrides),
+                "commit": provenance.git_commit(),
+                "machine": provenance.machine(),
+                "date": provenance.now(),
+            }
+        ]
+    )
+
+
+BENCHES = {"generate": (bench_generate, "generate.csv"), "train": (bench_train, "train.csv")}
 
 
 def record(name: str, rows: pd.DataFrame, results_dir: Path) -> Path:
@@ -73,7 +184,8 @@ def record(name: str, rows: pd.DataFrame, results_dir: Path) -> Path:
     path = results_dir / "bench" / name
     if path.exists():
         old = pd.read_csv(path)
-        keep = ~old.set_index(["scene", "scale"]).index.isin(rows.set_index(["scene", "scale"]).index)
+        keys = [k for k in ("scene", "scale", "model") if k in rows.columns]
+        keep = ~old.set_index(keys).index.isin(rows.set_index(keys).index)
         rows = pd.concat([old[keep], rows], ignore_index=True)
     write_text(path, rows.to_csv(index=False))
     return path
@@ -81,11 +193,15 @@ def record(name: str, rows: pd.DataFrame, results_dir: Path) -> Path:
 
 @user_errors
 def main(argv: list[str]) -> None:
-    if not argv or argv[0] not in BENCHES:
-        raise ConfigError(f"usage: python -m src.bench {{{','.join(BENCHES)}}} [overrides]; got {argv[:1]}")
-    fn, filename = BENCHES[argv[0]]
-    rows = fn(argv[1:])
-    print(f"written to {record(filename, rows, provenance.ROOT / 'results')}")
+    parser = argparse.ArgumentParser(prog="python -m src.bench", description="benchmarks; see the module docstring")
+    parser.add_argument("bench", choices=sorted(BENCHES))
+    parser.add_argument("--iterations", type=int, default=20, help="timed training iterations (train)")
+    parser.add_argument("--results", type=Path, default=provenance.ROOT / "results", help="writes <results>/bench/")
+    parser.add_argument("overrides", nargs="*", help="Hydra overrides such as data=elastic_beam")
+    options = parser.parse_intermixed_args(argv)
+    fn, filename = BENCHES[options.bench]
+    rows = fn(options.overrides, options)
+    print(f"written to {record(filename, rows, options.results)}")
 
 
 if __name__ == "__main__":

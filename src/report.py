@@ -1,0 +1,169 @@
+"""Tables in the paper's shape from every ``metrics.json`` under results/runs/.
+
+    python -m src.report [--runs results/runs] [--out results]
+
+One table per scene and scale: rows Piers and Baselines I-III, columns the one-step
+and rollout RMSE at each horizon (mean over seeds, +- their spread when there are
+several), the relative decrease from Piers to each baseline in brackets, then what
+each cost: training time, rollout time per step and the reference solver's time per
+step. Written as Markdown, CSV and LaTeX to results/<scene>/<table>[_<scale>].*.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+from src import provenance
+from src.atomic import write_text
+
+ROWS = ["Piers", "Baseline I", "Baseline II", "Baseline III"]
+
+
+def collect(runs: Path) -> tuple[pd.DataFrame, list[str]]:
+    """One row per completed run; the folders of runs that did not finish."""
+    records, incomplete = [], []
+    jobs = {p.parent for p in runs.rglob("metrics.json")} | {p.parent.parent for p in runs.rglob(".hydra/config.yaml")}
+    for job in sorted(jobs):
+        if (job / "skipped.txt").exists():  # an undefined model/ablation pair in a grid
+            continue
+        path = job / "metrics.json"
+        try:
+            m = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError):
+            incomplete.append(str(job))
+            continue
+        row = {
+            k: m[k]
+            for k in (
+                "scene",
+                "scale",
+                "label",
+                "seed",
+                "one_step_rmse",
+                "diverged_at",
+                "train_seconds",
+                "rollout_seconds_per_step",
+                "solver_seconds_per_step",
+                "commit",
+                "machine",
+                "date",
+            )
+        }
+        row["table"] = m["config"]["data"]["report"]["table"]
+        row["title"] = m["config"]["data"]["report"]["title"]
+        row["unit"] = float(m["config"]["data"]["report"]["unit"])
+        row.update({int(h): v for h, v in m["rollout_rmse"].items()})
+        records.append(row)
+    return pd.DataFrame(records), incomplete
+
+
+def horizon_columns(df: pd.DataFrame) -> list[int]:
+    return sorted(c for c in df.columns if isinstance(c, int) and df[c].notna().any())
+
+
+def summarise(df: pd.DataFrame) -> pd.DataFrame:
+    """Mean and spread over seeds per model, in the table's units."""
+    unit = df["unit"].iloc[0]
+    errors = ["one_step_rmse", *horizon_columns(df)]
+    grouped = df.groupby("label")
+    out = pd.DataFrame(index=[r for r in ROWS if r in grouped.groups])
+    for col in errors:
+        out[(col, "mean")] = grouped[col].mean() / unit
+        out[(col, "std")] = grouped[col].std(ddof=0) / unit
+        # A horizon some seed did not reach before diverging has no mean.
+        out[(col, "mean")] = out[(col, "mean")].where(grouped[col].count() == grouped.size())
+    out[("diverged_at", "min")] = grouped["diverged_at"].min()
+    for col in ("train_seconds", "rollout_seconds_per_step", "solver_seconds_per_step"):
+        out[(col, "mean")] = grouped[col].mean()
+    out[("seeds", "n")] = grouped.size()
+    out.columns = pd.MultiIndex.from_tuples(out.columns)
+    return out
+
+
+def format_table(summary: pd.DataFrame, horizons: list[int]) -> pd.DataFrame:
+    """Display strings: "mean +- std (decrease %)" and the run-time columns."""
+    piers = summary.loc["Piers"] if "Piers" in summary.index else None
+    table = pd.DataFrame(index=summary.index)
+    for col, name in [("one_step_rmse", "1-step"), *((h, f"{h}-step") for h in horizons)]:
+        cells = []
+        for label, row in summary.iterrows():
+            mean, std = row[(col, "mean")], row[(col, "std")]
+            if pd.isna(mean):
+                step = row[("diverged_at", "min")]
+                cells.append(f"diverged at step {int(step)}" if pd.notna(step) else "-")
+                continue
+            text = f"{mean:.2f}" + (f" ± {std:.2f}" if row[("seeds", "n")] > 1 else "")
+            if piers is not None and label != "Piers" and pd.notna(piers[(col, "mean")]):
+                text += f" ({(mean - piers[(col, 'mean')]) / mean * 100:.2f}%)"
+            cells.append(text)
+        table[name] = cells
+    table["train (s)"] = summary[("train_seconds", "mean")].map(lambda v: f"{v:.0f}")
+    table["rollout (ms/step)"] = summary[("rollout_seconds_per_step", "mean")].map(lambda v: f"{v * 1e3:.3f}")
+    table["solver (ms/step)"] = summary[("solver_seconds_per_step", "mean")].map(lambda v: f"{v * 1e3:.3f}")
+    table["seeds"] = summary[("seeds", "n")].astype(int)
+    table.index.name = "Model"
+    return table
+
+
+def write_tables(df: pd.DataFrame, incomplete: list[str], out: Path) -> list[Path]:
+    written = []
+    for (scene, scale), runs in df.groupby(["scene", "scale"]):
+        horizons = horizon_columns(runs)
+        summary = summarise(runs)
+        table = format_table(summary, horizons)
+        first = runs.iloc[0]
+        stem = first["table"] if scale == "default" else f"{first['table']}_{scale}"
+        base = out / str(scene) / stem
+        unit = f"{first['unit']:.0e}".replace("e-0", "e-")
+        note = [
+            f"# {first['table'].replace('table', 'Table ')}: {first['title']} ({scale} scale)",
+            "",
+            f"RMSE of displacements (Eq. 13, x {unit}); numbers in brackets are the relative decrease of RMSE "
+            "from Piers to the baseline. Run times: training wall time, rollout time per simulated step and "
+            "trajectory (batched over the test set), and the reference solver's time per step for the same "
+            "test trajectories.",
+            "",
+            table.to_markdown(),
+            "",
+            f"- command: `python -m src.run experiment={first['table']} scale={scale}` then `python -m src.report`",
+            f"- runs: {len(runs)}; commits: {', '.join(sorted(set(runs['commit'])))}",
+            f"- machine: {'; '.join(sorted(set(runs['machine'])))}",
+            f"- run dates: {min(runs['date'])} to {max(runs['date'])}; total training time "
+            f"{runs['train_seconds'].sum() / 60:.1f} min",
+            f"- report written {provenance.now()} at commit {provenance.git_commit()}",
+        ]
+        skipped = [p for p in incomplete if f"/{scene}/{scale}/" in p]
+        if skipped:
+            note.append(f"- incomplete runs left out: {', '.join(skipped)}")
+        write_text(base.with_suffix(".md"), "\n".join(note) + "\n")
+        flat = summary.copy()
+        flat.columns = [f"{a}_{b}" for a, b in flat.columns]
+        write_text(base.with_suffix(".csv"), flat.to_csv(index_label="model"))
+        write_text(base.with_suffix(".tex"), table.to_latex(escape=True))
+        written.append(base.with_suffix(".md"))
+    return written
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m src.report", description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=Path, default=provenance.ROOT / "results" / "runs")
+    parser.add_argument("--out", type=Path, default=provenance.ROOT / "results")
+    args = parser.parse_args(argv)
+    df, incomplete = collect(args.runs)
+    if df.empty:
+        print(f"error: no completed runs (metrics.json) under {args.runs}", file=sys.stderr)
+        sys.exit(2)
+    for path in write_tables(df, incomplete, args.out):
+        print(f"wrote {path}")
+        print(path.read_text())
+    for job in incomplete:
+        print(f"incomplete (no metrics.json): {job}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,48 @@
+"""The benchmark commands run and report their figures (timings are not asserted)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pandas as pd
+
+from src.provenance import ROOT
+
+
+def test_train_benchmark_reports_throughput_against_the_matmul_peak(tmp_path):
+    out = tmp_path / "results"
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "src.bench",
+            "train",
+            "--iterations",
+            "2",
+            "--results",
+            str(out),
+            "scale=tiny",
+            f"paths.data_dir={tmp_path / 'data'}",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "window-steps/s" in done.stdout and "fraction" in done.stdout
+    row = pd.read_csv(out / "bench" / "train.csv").iloc[0]
+    assert row["gflops_matmul_peak"] > 0 and 0 < row["fraction_of_peak"] < 1.5
+
+
+def test_generate_benchmark_reports_the_rate(tmp_path):
+    out = tmp_path / "results"
+    done = subprocess.run(
+        [sys.executable, "-m", "src.bench", "generate", "--results", str(out), "scale=tiny"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "trajectory-steps/s" in done.stdout
+    assert pd.read_csv(out / "bench" / "generate.csv").iloc[0]["trajectories"] == 10
