@@ -51,12 +51,19 @@ def evaluate(
 
     pred_one = one_step(module, test)
     one = rmse(pred_one, test.displacement[:, 3:])
+    d = test.displacement
+    # Reference: the integrator with zero acceleration, d(n+1) = 2 d(n) - d(n-1). A model
+    # must beat it to have learned anything about the dynamics.
+    reference_one = rmse(2 * d[:, 2:-1] - d[:, 1:-2], d[:, 3:])
 
     windows = rollout_windows(test, starts, horizon)
     begin = time.perf_counter()
     pred = rollout(module, windows, start=2, steps=horizon)
     rollout_seconds = time.perf_counter() - begin
     truth = windows.displacement[:, 3 : 3 + horizon]
+    steps = torch.arange(1, horizon + 1, dtype=truth.dtype)[None, :, None, None]
+    start, before = windows.displacement[:, 2:3], windows.displacement[:, 1:2]
+    reference = start + steps * (start - before)  # zero acceleration from the start
     threshold = float(eval_cfg.divergence_factor) * float(truth.abs().max())
     diverged = divergence_step(pred, truth, threshold)
 
@@ -75,6 +82,7 @@ def evaluate(
         "one_step_rmse": one,
         "rollout_rmse": rollout_rmse(pred, truth, horizons, diverged),
         "diverged_at": diverged,
+        "reference": {"one_step_rmse": reference_one, "rollout_rmse": rollout_rmse(reference, truth, horizons, None)},
         "rollout_seconds_per_step": rollout_seconds / (horizon * pred.shape[0]),
         "solver_seconds_per_step": solver_seconds / (solver_steps * n_test),
         "rollouts": pred.shape[0],

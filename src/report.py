@@ -22,6 +22,7 @@ from src import provenance
 from src.atomic import write_text
 
 ROWS = ["Piers", "Baseline I", "Baseline II", "Baseline III"]
+REFERENCE = "Zero acceleration"  # d(n+1) = 2 d(n) - d(n-1): what a model must beat
 
 
 def collect(runs: Path) -> tuple[pd.DataFrame, list[str]]:
@@ -59,6 +60,11 @@ def collect(runs: Path) -> tuple[pd.DataFrame, list[str]]:
         row["unit"] = float(m["config"]["data"]["report"]["unit"])
         row.update({int(h): v for h, v in m["rollout_rmse"].items()})
         records.append(row)
+        if "reference" in m:  # the zero-acceleration integrator on the same test windows
+            ref = {**row, "label": REFERENCE, "one_step_rmse": m["reference"]["one_step_rmse"], "diverged_at": None}
+            ref.update({int(h): v for h, v in m["reference"]["rollout_rmse"].items()})
+            ref.update(train_seconds=0.0, rollout_seconds_per_step=float("nan"), solver_seconds_per_step=float("nan"))
+            records.append(ref)
     return pd.DataFrame(records), incomplete
 
 
@@ -70,8 +76,10 @@ def summarise(df: pd.DataFrame) -> pd.DataFrame:
     """Mean and spread over seeds per model, in the table's units."""
     unit = df["unit"].iloc[0]
     errors = ["one_step_rmse", *horizon_columns(df)]
+    reference = df[df["label"] == REFERENCE].drop_duplicates("seed")
+    df = pd.concat([df[df["label"] != REFERENCE], reference])
     grouped = df.groupby("label")
-    out = pd.DataFrame(index=[r for r in ROWS if r in grouped.groups])
+    out = pd.DataFrame(index=[r for r in [*ROWS, REFERENCE] if r in grouped.groups])
     for col in errors:
         out[(col, "mean")] = grouped[col].mean() / unit
         out[(col, "std")] = grouped[col].std(ddof=0) / unit
@@ -98,13 +106,18 @@ def format_table(summary: pd.DataFrame, horizons: list[int]) -> pd.DataFrame:
                 cells.append(f"diverged at step {int(step)}" if pd.notna(step) else "-")
                 continue
             text = f"{mean:.2f}" + (f" ± {std:.2f}" if row[("seeds", "n")] > 1 else "")
-            if piers is not None and label != "Piers" and pd.notna(piers[(col, "mean")]):
+            if piers is not None and label not in ("Piers", REFERENCE) and pd.notna(piers[(col, "mean")]):
                 text += f" ({(mean - piers[(col, 'mean')]) / mean * 100:.2f}%)"
             cells.append(text)
         table[name] = cells
-    table["train (s)"] = summary[("train_seconds", "mean")].map(lambda v: f"{v:.0f}")
-    table["rollout (ms/step)"] = summary[("rollout_seconds_per_step", "mean")].map(lambda v: f"{v * 1e3:.3f}")
-    table["solver (ms/step)"] = summary[("solver_seconds_per_step", "mean")].map(lambda v: f"{v * 1e3:.3f}")
+    def times(col: str, fmt) -> pd.Series:
+        return summary[(col, "mean")].map(lambda v: "-" if pd.isna(v) else fmt(v)).where(
+            summary.index != REFERENCE, "-"
+        )
+
+    table["train (s)"] = times("train_seconds", lambda v: f"{v:.0f}")
+    table["rollout (ms/step)"] = times("rollout_seconds_per_step", lambda v: f"{v * 1e3:.3f}")
+    table["solver (ms/step)"] = times("solver_seconds_per_step", lambda v: f"{v * 1e3:.3f}")
     table["seeds"] = summary[("seeds", "n")].astype(int)
     table.index.name = "Model"
     return table
@@ -126,7 +139,8 @@ def write_tables(df: pd.DataFrame, incomplete: list[str], out: Path) -> list[Pat
             f"RMSE of displacements (Eq. 13, x {unit}); numbers in brackets are the relative decrease of RMSE "
             "from Piers to the baseline. Run times: training wall time, rollout time per simulated step and "
             "trajectory (batched over the test set), and the reference solver's time per step for the same "
-            "test trajectories.",
+            f"test trajectories. {REFERENCE}: the integrator with a(n) = 0 on the same test windows, which "
+            "a model must beat to have learned anything of the dynamics.",
             "",
             table.to_markdown(),
             "",

@@ -18,7 +18,7 @@ from src.evaluate import rollout_windows
 from src.kinematics import acceleration
 from src.models.module import SimulatorModule
 from src.provenance import ROOT
-from src.report import collect, write_tables
+from src.report import REFERENCE, collect, write_tables
 from src.rollout import rollout
 from src.run import build_module, check_checkpoint, signature, train_and_evaluate
 from tests.conftest import compose_config
@@ -70,6 +70,7 @@ def test_every_model_trains_rolls_out_and_writes_metrics(finished_runs):
         assert saved["label"] == label and saved["train_steps"] == cfg.train.max_steps
         assert set(saved["rollout_rmse"]) == {"10", "20", "40"}
         assert saved["one_step_rmse"] > 0 and saved["solver_seconds_per_step"] > 0
+        assert saved["reference"]["one_step_rmse"] > 0 and set(saved["reference"]["rollout_rmse"]) == {"10", "20", "40"}
         assert saved["config"]["model"]["name"] == cfg.model.name and saved["commit"]
         with h5py.File(out / "rollouts.h5") as f:
             n_windows = cfg.data.splits.test.trajectories * len(cfg.eval.starts)
@@ -93,11 +94,12 @@ def test_fixed_degrees_of_freedom_stay_fixed_in_rollouts(finished_runs):
 def test_report_builds_a_table_from_the_runs(finished_runs, tmp_path):
     runs_dir = next(iter(finished_runs.values()))[2].parent
     df, incomplete = collect(runs_dir)
-    assert sorted(df["label"]) == sorted(VARIANTS) and not incomplete
+    models = df[df["label"] != REFERENCE]
+    assert sorted(models["label"]) == sorted(VARIANTS) and not incomplete
     written = write_tables(df, incomplete, tmp_path)
     assert [p.name for p in written] == ["table2_tiny.md"]
     text = written[0].read_text()
-    for label in VARIANTS:
+    for label in [*VARIANTS, REFERENCE]:
         assert f"| {label}" in text
     assert "train (s)" in text and "solver (ms/step)" in text and "commits:" in text
     assert (tmp_path / "elastic_beam" / "table2_tiny.csv").exists()

@@ -1,18 +1,30 @@
 """Scene registry: what ``data.scene`` names and the module that generates it.
 
 A scene module provides ``VERSION`` (bumped when its output changes), ``SCHEMA``
-(the fields of its HDF5 files) and ``plan_split(data_cfg, split) -> SplitPlan``.
-"""
+(the fields of its HDF5 files), ``plan_split(data_cfg, split) -> SplitPlan`` and
+``solve_seconds(data_cfg, split, steps) -> float`` (the reference solver's time for
+the same trajectories, for the run-time columns of the reports).
 
+Every scene writes, besides its own fields, ``reference_position (N, D)``,
+``boundary (N, D)`` (1 where a degree of freedom is prescribed), ``displacement
+(B, T, N, D)`` float64 from ``reference_position``, and ``velocity``,
+``acceleration`` ``(B, T, N, D)``, so that one training pipeline serves all of them.
+Modules are imported on first use, so a scene's dependencies load only when needed.
+"""
 from __future__ import annotations
 
+import importlib
 from types import ModuleType
 
 from src.checks import one_of
-from src.scenes import beam
 
-SCENES: dict[str, ModuleType] = {"beam": beam}
+SCENES: dict[str, str] = {
+    "beam": "src.scenes.beam",
+    "plate": "src.scenes.plate",
+    "cloth": "src.scenes.cloth",
+    "flag_simple": "src.scenes.flag_simple",
+}
 
 
 def scene_module(name: str) -> ModuleType:
-    return SCENES[one_of(name, SCENES, "data.scene")]
+    return importlib.import_module(SCENES[one_of(name, SCENES, "data.scene")])
