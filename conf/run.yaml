@@ -15,8 +15,13 @@ defaults:
 
 seed: 0
 threads: null            # torch intra-op threads; null keeps torch's default (all cores)
-ckpt_path: null          # resume training from this checkpoint (must match data and model)
+ckpt_path: null          # start from this checkpoint (must match data and model); a killed run
+                         # resumes from its own run folder's last.ckpt without being told
+overwrite: false         # true: retrain even if the run folder holds a finished or partial run
 optimized_horizon: 100   # the rollout RMSE a sweeper minimises
+
+train:                   # merged with the scene's budget in data/scale/<scene>_<scale>.yaml
+  nonfinite: stop        # a NaN/Inf loss or gradient: stop (naming step and batch) or skip the batch
 
 paths:
   output_dir: ${hydra:runtime.output_dir}

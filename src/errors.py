@@ -15,3 +15,11 @@ class DataError(HarnessError):
 
 class SolverError(HarnessError):
     """A physics solver was asked to do something it cannot do stably."""
+
+
+class TrainingError(HarnessError):
+    """Training cannot go on without producing a wrong model (e.g. a NaN loss)."""
+
+
+class OutputError(HarnessError):
+    """A result could not be written (disk full, no permission); earlier files are intact."""

@@ -9,6 +9,7 @@ import hydra
 import numpy as np
 from omegaconf import DictConfig
 
+from src import provenance
 from src.cli import user_errors
 from src.data.store import ensure_split, load_split
 
@@ -29,7 +30,7 @@ def summary_line(split: str, data, generated: bool) -> str:
     )
 
 
-@hydra.main(version_base="1.3", config_path="../conf", config_name="generate")
+@hydra.main(version_base="1.3", config_path=str(provenance.ROOT / "conf"), config_name="generate")
 @user_errors
 def main(cfg: DictConfig) -> None:
     print(f"{cfg.data.name} ({cfg.scale.name} scale)")

@@ -13,7 +13,6 @@ import hashlib
 import json
 import logging
 import platform
-import time
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +27,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from src import provenance
 from src.atomic import write_text
+from src.checkpoint_io import AtomicCheckpointIO
 from src.cli import user_errors
 from src.data.datamodule import TrajectoryDataModule
 from src.errors import ConfigError
@@ -66,6 +66,18 @@ def signature(cfg: DictConfig, dm: TrajectoryDataModule) -> dict[str, Any]:
     }
 
 
+def config_hash(cfg: DictConfig, ignore: tuple[str, ...] = ()) -> str:
+    """Hash of everything in a run's config that can change its results."""
+    resolved = OmegaConf.to_container(cfg, resolve=True)
+    for key in (*_NOT_RESULTS, *ignore):
+        resolved.pop(key, None)
+    return hashlib.sha256(json.dumps(resolved, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+# Keys that say where or how fast a run goes, not what it computes.
+_NOT_RESULTS = ("paths", "threads", "ckpt_path", "overwrite")
+
+
 def check_checkpoint(path: str, expected: dict[str, Any]) -> None:
     try:
         stored = torch.load(path, map_location="cpu", weights_only=False)["hyper_parameters"]["signature"]
@@ -78,7 +90,22 @@ def check_checkpoint(path: str, expected: dict[str, Any]) -> None:
             raise ConfigError(f"ckpt_path={path} was trained with {key}={stored.get(key)!r}; this run has {want!r}")
 
 
-def build_module(cfg: DictConfig, dm: TrajectoryDataModule) -> SimulatorModule:
+def finished(out: Path, cfg: DictConfig, full_hash: str) -> dict[str, Any] | None:
+    """The metrics of a completed run of this very config in ``out``, if any; a
+    completed run of another config there is refused rather than overwritten."""
+    path = out / "metrics.json"
+    if not path.exists() or cfg.overwrite:
+        return None
+    previous = json.loads(path.read_text())
+    if previous.get("config_hash") == full_hash:
+        return previous
+    raise ConfigError(
+        f"{out} holds a finished run of another config (config_hash {previous.get('config_hash')} != {full_hash}); "
+        "choose another folder (hydra.run.dir=...) or pass overwrite=true"
+    )
+
+
+def build_module(cfg: DictConfig, dm: TrajectoryDataModule, train_config: str = "") -> SimulatorModule:
     m = cfg.model
     return SimulatorModule(
         scene=str(cfg.data.scene),
@@ -89,13 +116,22 @@ def build_module(cfg: DictConfig, dm: TrajectoryDataModule) -> SimulatorModule:
         noise=OmegaConf.to_container(m.noise, resolve=True),
         optimizer={"lr_start": float(cfg.train.lr_start), "lr_end": float(cfg.train.lr_end)},
         val_horizon=int(cfg.train.val_horizon),
-        signature=signature(cfg, dm),
+        signature={**signature(cfg, dm), "train_config": train_config},
+        nonfinite=str(cfg.train.nonfinite),
     )
 
 
 def train_and_evaluate(cfg: DictConfig) -> dict[str, Any]:
+    """Train (resuming from the run folder's last checkpoint if a killed run left one),
+    evaluate and write metrics.json; a run already finished with this config is not
+    repeated, so an interrupted multirun re-runs only its unfinished jobs."""
     check_combination(cfg)
     out = Path(cfg.paths.output_dir)
+    full_hash = config_hash(cfg)
+    previous = finished(out, cfg, full_hash)
+    if previous is not None:
+        log.info(f"already finished: {out / 'metrics.json'}")
+        return previous
     L.seed_everything(int(cfg.seed), workers=True)
     if cfg.threads:
         torch.set_num_threads(int(cfg.threads))
@@ -106,20 +142,29 @@ def train_and_evaluate(cfg: DictConfig) -> dict[str, Any]:
         int(cfg.train.stride),
         int(cfg.model.batch_size),
         eval_splits=["test"],
+        steps_per_epoch=cfg.train.val_every,
+        seed=int(cfg.seed),
     )
     dm.prepare_data()
     dm.setup()
-    module = build_module(cfg, dm)
-    if cfg.ckpt_path:
-        check_checkpoint(cfg.ckpt_path, module.hparams.signature)
+    module = build_module(cfg, dm, config_hash(cfg, ignore=("eval",)))
+    ckpt_path = cfg.ckpt_path
+    last = out / "checkpoints" / "last.ckpt"
+    if ckpt_path:
+        check_checkpoint(ckpt_path, {k: v for k, v in module.hparams.signature.items() if k != "train_config"})
+    elif last.exists() and not cfg.overwrite:
+        check_checkpoint(str(last), module.hparams.signature)
+        ckpt_path = str(last)
+        log.info(f"resuming from {last}")
     module.attach(dm.graph, dm.statistics)
 
-    callbacks = [instantiate(c) for c in (cfg.callbacks or {}).values()]
-    loggers = [instantiate(c) for c in (cfg.logger or {}).values()]
-    trainer: L.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
-    begin = time.perf_counter()
-    trainer.fit(module, datamodule=dm, ckpt_path=cfg.ckpt_path)
-    train_seconds = time.perf_counter() - begin
+    callbacks = [instantiate(c) for c in (cfg.get("callbacks") or {}).values()]
+    loggers = [instantiate(c) for c in (cfg.get("logger") or {}).values()]
+    trainer: L.Trainer = instantiate(
+        cfg.trainer, callbacks=callbacks, logger=loggers or False, plugins=[AtomicCheckpointIO()]
+    )
+    trainer.fit(module, datamodule=dm, ckpt_path=ckpt_path)
+    train_seconds = module.train_seconds
 
     best = trainer.checkpoint_callback.best_model_path if trainer.checkpoint_callback else ""
     if best:
@@ -135,6 +180,7 @@ def train_and_evaluate(cfg: DictConfig) -> dict[str, Any]:
         "seed": int(cfg.seed),
         **results,
         "train_seconds": train_seconds,
+        "config_hash": full_hash,
         "train_steps": int(trainer.global_step),
         "best_checkpoint": Path(best).name if best else None,
         "parameters": sum(p.numel() for p in module.net.parameters()),
@@ -160,7 +206,7 @@ def train_and_evaluate(cfg: DictConfig) -> dict[str, Any]:
     return metrics
 
 
-@hydra.main(version_base="1.3", config_path="../conf", config_name="run")
+@hydra.main(version_base="1.3", config_path=str(provenance.ROOT / "conf"), config_name="run")
 @user_errors
 def main(cfg: DictConfig) -> float | None:
     multirun = HydraConfig.get().mode == RunMode.MULTIRUN

@@ -160,6 +160,11 @@ BAD_FILES = {
     "wrong dtype": (replace_field("displacement", np.zeros((4, 120, 11, 3), np.float32)), "dtype float32, expected"),
     "wrong shape": (replace_field("internal_force", np.zeros((4, 120, 9, 6), np.float32)), "shape (4, 120, 9, 6)"),
     "nan": (in_file(put_nan), "field 'velocity' holds NaN"),
+    "element index": (
+        replace_field("elements", np.stack([np.arange(10), np.arange(1, 11) + 5], 1)),
+        "field 'elements' indexes node 0..15, but there are 11",
+    ),
+    "boundary flag": (replace_field("boundary", np.full((11, 3), 2, np.uint8)), "field 'boundary' must hold only 0 and 1"),
     "edited": (in_file(lambda f: f["load_scale"].__setitem__(0, 1.0)), "content hash does not match"),
 }
 

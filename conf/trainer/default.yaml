@@ -3,8 +3,9 @@ _target_: lightning.pytorch.Trainer
 accelerator: cpu
 devices: 1
 max_steps: ${train.max_steps}
-val_check_interval: ${train.val_every}   # in training steps, across epochs
-check_val_every_n_epoch: null
+# An epoch is train.val_every steps (src/data/datamodule.py EpochSampler): validation and
+# last.ckpt at each epoch end, so a killed run resumes exactly from there.
+check_val_every_n_epoch: 1
 num_sanity_val_steps: 0
 gradient_clip_val: ${train.gradient_clip}
 gradient_clip_algorithm: norm

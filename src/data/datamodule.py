@@ -15,7 +15,7 @@ import lightning as L
 import numpy as np
 import torch
 from omegaconf import DictConfig
-from torch.utils.data import DataLoader, Dataset
+from torch.utils.data import DataLoader, Dataset, Sampler
 
 from src.checks import positive_value
 from src.data.h5 import TrajectorySet
@@ -70,6 +70,7 @@ class WindowDataset(Dataset):
         i, s = self.index[k]
         w, d = self.window, self.data
         item = {
+            "window": torch.tensor([i, s]),  # (trajectory, first predicted step), for messages
             "displacement": d.displacement[i, s - 2 : s + w + 1],
             "external_force": d.external_force[i, s : s + w],
         }
@@ -79,13 +80,46 @@ class WindowDataset(Dataset):
         return item
 
 
+class EpochSampler(Sampler[int]):
+    """``batches`` batches per epoch, drawn from a permutation seeded by (seed, epoch).
+
+    An epoch is a fixed number of steps, so checkpoints at epoch ends fall at known
+    steps, and a run resumed from one sees exactly the batches an uninterrupted run
+    would have seen (Lightning calls ``set_epoch`` before each epoch)."""
+
+    def __init__(self, n_items: int, batch_size: int, batches: int, seed: int) -> None:
+        self.n_items, self.count, self.seed, self.epoch = n_items, batch_size * batches, seed, 0
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = epoch
+
+    def __len__(self) -> int:
+        return self.count
+
+    def __iter__(self):
+        rng = torch.Generator().manual_seed(self.seed * 1_000_003 + self.epoch)
+        repeats = -(-self.count // self.n_items)
+        order = torch.cat([torch.randperm(self.n_items, generator=rng) for _ in range(repeats)])
+        return iter(order[: self.count].tolist())
+
+
 class TrajectoryDataModule(L.LightningDataModule):
     """Loads (generating if needed) a scene's splits and serves training windows."""
 
     def __init__(
-        self, data: DictConfig, data_dir: str, window: int, stride: int, batch_size: int, eval_splits: list[str]
+        self,
+        data: DictConfig,
+        data_dir: str,
+        window: int,
+        stride: int,
+        batch_size: int,
+        eval_splits: list[str],
+        steps_per_epoch: int = 1,
+        seed: int = 0,
     ) -> None:
         super().__init__()
+        self.steps_per_epoch = positive_value(steps_per_epoch, "train.val_every", integer=True)
+        self.seed = int(seed)
         self.data_cfg = data
         self.data_dir = data_dir
         self.window = positive_value(window, "model.window", integer=True)
@@ -114,7 +148,8 @@ class TrajectoryDataModule(L.LightningDataModule):
 
     def train_dataloader(self) -> DataLoader:
         windows = WindowDataset(self.trajectories("train"), self.window, self.stride)
-        return DataLoader(windows, batch_size=min(self.batch_size, len(windows)), shuffle=True, drop_last=True)
+        sampler = EpochSampler(len(windows), self.batch_size, self.steps_per_epoch, self.seed)
+        return DataLoader(windows, batch_size=self.batch_size, sampler=sampler, drop_last=True)
 
     def val_dataloader(self) -> DataLoader:
         windows = WindowDataset(self.trajectories("valid"), self.window, self.window)

@@ -29,8 +29,9 @@ from src.errors import DataError
 
 FORMAT_VERSION = 1
 
-# Field schema: name -> (dims, dtype); a dim is an int or a symbol bound by the data.
-Schema = dict[str, tuple[tuple[Any, ...], str]]
+# Field schema: name -> (dims, dtype[, rule]); a dim is an int or a symbol bound by the
+# data; the rule "index:<dim>" says values index that dim, "flag" that they are 0 or 1.
+Schema = dict[str, tuple]
 
 
 @dataclass
@@ -72,7 +73,7 @@ def write_split(path: Path, plan: SplitPlan, schema: Schema, attrs: dict[str, An
         for start, arrays in plan.chunks:
             if start != done or set(arrays) != set(per_traj):
                 raise RuntimeError(f"chunk at {start} out of order or with fields {sorted(arrays)}")
-            for name, (_, dtype) in per_traj.items():
+            for name, (_, dtype, *_) in per_traj.items():
                 arr = np.ascontiguousarray(arrays[name], dtype=dtype)
                 if name not in f:
                     f.create_dataset(name, shape=(plan.n_trajectories, *arr.shape[1:]), dtype=dtype)
@@ -134,7 +135,7 @@ def _check_version(path: Path, attrs: dict[str, Any]) -> None:
 def _read_fields(path: Path, f: h5py.File, schema: Schema, attrs: dict[str, Any]) -> dict[str, np.ndarray]:
     dims: dict[str, int] = {"trajectory": int(attrs.get("n_trajectories", -1)), "time": int(attrs.get("steps", -1))}
     arrays = {}
-    for name, (shape, dtype) in schema.items():
+    for name, (shape, dtype, *_) in schema.items():
         if name not in f:
             raise DataError(f"{path}: missing field '{name}'")
         ds = f[name]
@@ -148,7 +149,26 @@ def _read_fields(path: Path, f: h5py.File, schema: Schema, attrs: dict[str, Any]
             arrays[name] = ds[()]
         except OSError as exc:
             raise DataError(f"{path}: field '{name}' cannot be read (truncated or corrupt): {exc}") from None
+    for name, (_, _, *rule) in schema.items():
+        _check_rule(path, name, arrays[name], rule[0] if rule else None, dims)
     return arrays
+
+
+def _check_rule(path: Path, name: str, values: np.ndarray, rule: str | None, dims: dict[str, int]) -> None:
+    """Topology consistency: indices within their dimension, flags 0 or 1."""
+    if rule is None or values.size == 0:
+        return
+    if rule == "flag":
+        if not np.isin(values, (0, 1)).all():
+            found = sorted(set(np.unique(values).tolist()))[:5]
+            raise DataError(f"{path}: field '{name}' must hold only 0 and 1, found {found}")
+        return
+    target = rule.split(":", 1)[1]
+    if values.min() < 0 or values.max() >= dims[target]:
+        raise DataError(
+            f"{path}: field '{name}' indexes {target} {values.min()}..{values.max()}, "
+            f"but there are {dims[target]} ({target} 0..{dims[target] - 1}); the topology is inconsistent"
+        )
 
 
 def _check_content(path: Path, arrays: dict[str, np.ndarray], schema: Schema, attrs: dict[str, Any]) -> None:

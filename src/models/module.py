@@ -11,15 +11,19 @@ against the element forces at the window's last step.
 
 from __future__ import annotations
 
+import logging
+import random
+import time
 from typing import Any
 
 import lightning as L
+import numpy as np
 import torch
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from torch import nn
 
-from src.errors import ConfigError
+from src.errors import ConfigError, TrainingError
 from src.graphs import graph_module
 from src.graphs.statistics import Statistics
 from src.kinematics import acceleration
@@ -29,6 +33,7 @@ from src.models.normalization import Normalizer
 from src.rollout import rollout
 
 GROUPS = ("node", "force", "edge", "globals")
+log = logging.getLogger(__name__)
 
 
 class SimulatorModule(L.LightningModule):
@@ -43,6 +48,7 @@ class SimulatorModule(L.LightningModule):
         optimizer: dict[str, float],
         val_horizon: int,
         signature: dict[str, Any],
+        nonfinite: str = "stop",
     ) -> None:
         super().__init__()
         self.save_hyperparameters()
@@ -72,6 +78,8 @@ class SimulatorModule(L.LightningModule):
             global_in=sizes["globals"],
             out=spec.OUTPUT_SIZE,
         )
+        if nonfinite not in ("stop", "skip"):
+            raise ConfigError(f"train.nonfinite={nonfinite!r} is unknown; expected stop or skip")
         if hidden_init not in ("internal_force", "zero"):
             raise ConfigError(f"model.hidden_init={hidden_init!r} is unknown; expected internal_force or zero")
         self.norm = nn.ModuleDict({g: Normalizer(sizes[g]) for g in GROUPS})
@@ -81,6 +89,8 @@ class SimulatorModule(L.LightningModule):
         # displacement change in the training data.
         self.register_buffer("noise_scale", torch.zeros(spec.OUTPUT_SIZE, dtype=torch.float64))
         self.graph = None
+        self.train_seconds = 0.0  # wall time of training, summed over resumed segments
+        self._segment_start: float | None = None
 
     # --- data -> standardised inputs -------------------------------------------------
 
@@ -176,11 +186,68 @@ class SimulatorModule(L.LightningModule):
         correction = (1.0 - self.hparams.noise["gamma"]) * eps / g.dt**2
         return noisy, correction[:, None]
 
-    def training_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> torch.Tensor:
+    def training_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> torch.Tensor | None:
         losses = self.window_loss(batch, train=True)
+        if not torch.isfinite(losses["loss"]):
+            if self._nonfinite("loss", batch, batch_idx):
+                return None  # Lightning skips backward and the optimiser step
         for name, value in losses.items():
             self.log(f"train/{name}", value, prog_bar=name == "loss", batch_size=batch["displacement"].shape[0])
         return losses["loss"]
+
+    def on_before_optimizer_step(self, optimizer) -> None:
+        grads = [p.grad for p in self.parameters() if p.grad is not None]
+        if grads and not all(torch.isfinite(g).all() for g in grads):
+            self._nonfinite("gradient", self._last_batch, self.trainer.fit_loop.epoch_loop.batch_idx)
+            for p in self.parameters():
+                p.grad = None  # Adam leaves parameters without gradients untouched
+
+    def on_train_batch_start(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
+        self._last_batch = batch
+
+    def _nonfinite(self, what: str, batch: dict[str, torch.Tensor], batch_idx: int) -> bool:
+        """Stop the run (default) or skip the batch; never train on into a NaN model."""
+        windows = batch["window"][:4].tolist()
+        message = (
+            f"non-finite {what} at training step {self.global_step} (batch {batch_idx}; windows "
+            f"(trajectory, start) {windows}{' ...' if len(batch['window']) > 4 else ''})"
+        )
+        if self.hparams.nonfinite == "stop":
+            raise TrainingError(f"{message}; the last good checkpoint is kept (train.nonfinite=skip skips them)")
+        log.warning(f"skipped: {message}")
+        return True
+
+    def on_fit_start(self) -> None:
+        self._segment_start = time.perf_counter()
+
+    def on_fit_end(self) -> None:
+        self.train_seconds = self._elapsed()
+
+    def _elapsed(self) -> float:
+        return self.train_seconds + (time.perf_counter() - self._segment_start if self._segment_start else 0.0)
+
+    def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        # Random states and elapsed time, so that a resumed run continues exactly.
+        # Stored as tensors and plain numbers: checkpoints load with weights_only=True.
+        kind, keys, pos, has_gauss, gauss = np.random.get_state()
+        version, internal, gauss_next = random.getstate()
+        checkpoint["resume"] = {
+            "train_seconds": self._elapsed(),
+            "torch_rng": torch.get_rng_state(),
+            "numpy_rng": [torch.from_numpy(keys.astype(np.int64)), int(pos), int(has_gauss), float(gauss)],
+            "python_rng": [int(version), torch.tensor(internal, dtype=torch.int64), gauss_next],
+        }
+
+    def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        state = checkpoint.get("resume")
+        if state is None:
+            return
+        self.train_seconds = state["train_seconds"]
+        torch.set_rng_state(state["torch_rng"])
+        keys, pos, has_gauss, gauss = state["numpy_rng"]
+        np.random.set_state(("MT19937", keys.numpy().astype(np.uint32), pos, has_gauss, gauss))
+        version, internal, gauss_next = state["python_rng"]
+        random.setstate((version, tuple(internal.tolist()), gauss_next))
 
     def validation_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
         losses = self.window_loss(batch, train=False)

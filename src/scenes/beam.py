@@ -30,15 +30,15 @@ VERSION = 2
 
 SCHEMA: Schema = {
     "reference_position": (("node", 2), "float64"),
-    "elements": (("element", 2), "int64"),
-    "boundary": (("node", 3), "uint8"),
+    "elements": (("element", 2), "int64", "index:node"),
+    "boundary": (("node", 3), "uint8", "flag"),
     "mass": (("node", 3), "float64"),
     "displacement": (("trajectory", "time", "node", 3), "float64"),
     "velocity": (("trajectory", "time", "node", 3), "float32"),
     "acceleration": (("trajectory", "time", "node", 3), "float32"),
     "external_force": (("trajectory", "time", "node", 3), "float32"),
     "internal_force": (("trajectory", "time", "element", 6), "float32"),
-    "load_node": (("trajectory",), "int64"),
+    "load_node": (("trajectory",), "int64", "index:node"),
     "load_dof": (("trajectory",), "int64"),
     "load_scale": (("trajectory",), "float64"),
     "residual_plastic_strain": (("trajectory",), "float64"),  # largest |plastic strain| at the end

@@ -1,0 +1,158 @@
+"""Nothing lost, nothing silently wrong: killed runs resume to the same result,
+finished runs are not repeated, results are written atomically, training stops on
+NaN, and a full disk fails clearly."""
+from __future__ import annotations
+
+import errno
+import json
+import random
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import torch
+
+from src.atomic import write_text
+from src.errors import ConfigError, OutputError, TrainingError
+from src.models.module import SimulatorModule
+from src.provenance import ROOT
+from src.run import train_and_evaluate
+from tests.conftest import compose_config
+
+PY = sys.executable
+
+
+@pytest.fixture(scope="module")
+def data_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("data")
+
+
+def tiny(tmp_path, data_dir, *overrides):
+    paths = [f"paths.data_dir={data_dir}", f"paths.output_dir={tmp_path}"]
+    return compose_config("run", ["scale=tiny", *paths, *overrides])
+
+
+def run_command(data_dir, out, *extra):
+    return [PY, "-m", "src.run", "model=baseline1", "scale=tiny", f"paths.data_dir={data_dir}", "train.max_steps=240",
+            "train.val_every=20", f"hydra.run.dir={out}", *extra]
+
+
+def test_killed_training_resumes_and_ends_with_the_same_metrics(tmp_path, data_dir):
+    # Baseline I draws fresh training noise every step, so this also checks that the
+    # random state is restored, not only weights, optimiser, schedule and data order.
+    reference = subprocess.run(run_command(data_dir, tmp_path / "reference"), cwd=ROOT, capture_output=True, text=True)
+    assert reference.returncode == 0, reference.stderr[-2000:]
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen(run_command(data_dir, killed), cwd=ROOT, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while not (killed / "checkpoints" / "last.ckpt").exists() and time.time() < deadline:
+        time.sleep(0.05)
+    time.sleep(random.uniform(0.2, 1.0))  # somewhere in the middle of a later epoch
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not (killed / "metrics.json").exists(), "the run finished before it could be killed"
+    step = torch.load(killed / "checkpoints" / "last.ckpt", weights_only=False)["global_step"]
+    assert 0 < step < 240
+    resumed = subprocess.run(run_command(data_dir, killed), cwd=ROOT, capture_output=True, text=True)
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    assert "resuming from" in resumed.stdout + resumed.stderr
+    a = json.loads((tmp_path / "reference" / "metrics.json").read_text())
+    b = json.loads((killed / "metrics.json").read_text())
+    # Deterministic CPU training: the resumed run must match to the last bit (tolerance 0).
+    assert (a["one_step_rmse"], a["rollout_rmse"], a["train_steps"]) == (
+        b["one_step_rmse"], b["rollout_rmse"], b["train_steps"])
+
+
+def test_finished_run_is_not_repeated_and_another_config_is_not_overwritten(tmp_path, data_dir):
+    first = train_and_evaluate(tiny(tmp_path, data_dir))
+    stamp = (tmp_path / "metrics.json").stat().st_mtime_ns
+    again = train_and_evaluate(tiny(tmp_path, data_dir))
+    assert again["date"] == first["date"] and (tmp_path / "metrics.json").stat().st_mtime_ns == stamp
+    with pytest.raises(ConfigError, match="holds a finished run of another config"):
+        train_and_evaluate(tiny(tmp_path, data_dir, "train.lr_start=3e-3"))
+    assert (tmp_path / "metrics.json").stat().st_mtime_ns == stamp
+    redone = train_and_evaluate(tiny(tmp_path, data_dir, "train.lr_start=3e-3", "overwrite=true"))
+    assert redone["config"]["train"]["lr_start"] == 3e-3
+
+
+def test_interrupted_multirun_reruns_only_unfinished_jobs(tmp_path, data_dir):
+    cmd = [PY, "-m", "src.run", "experiment=table2", "scale=tiny", f"paths.data_dir={data_dir}",
+           f"paths.results_dir={tmp_path}", "train.max_steps=2"]
+    assert subprocess.run(cmd, cwd=ROOT, capture_output=True).returncode == 0
+    runs = tmp_path / "runs" / "elastic_beam" / "tiny"
+    stamps = {p: p.stat().st_mtime_ns for p in runs.glob("*/seed0/metrics.json")}
+    lost = runs / "piers-zero_hidden" / "seed0" / "metrics.json"
+    lost.unlink()
+    again = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert (again.stdout + again.stderr).count("already finished") == 3
+    for path, stamp in stamps.items():
+        assert path.exists() and (path == lost or path.stat().st_mtime_ns == stamp)
+
+
+WRITER = """
+import json, sys
+from pathlib import Path
+from src.atomic import write_text
+path = Path(sys.argv[1])
+for i in range(10**6):
+    write_text(path, json.dumps({"i": i, "payload": "x" * 2_000_000}))
+"""
+
+
+def test_a_kill_while_results_are_written_never_leaves_a_truncated_file(tmp_path):
+    target = tmp_path / "metrics.json"
+    for _ in range(5):
+        proc = subprocess.Popen([PY, "-c", WRITER, str(target)], cwd=ROOT)
+        time.sleep(random.uniform(0.5, 1.5))
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        if target.exists():  # whatever survives is a whole file
+            assert len(json.loads(target.read_text())["payload"]) == 2_000_000
+
+
+def test_nan_loss_stops_the_run_naming_step_and_batch(tmp_path, data_dir, monkeypatch):
+    real = SimulatorModule.window_loss
+
+    def poisoned(self, batch, train):
+        losses = real(self, batch, train)
+        if train and self.global_step == 3:
+            losses["loss"] = losses["loss"] * float("nan")
+        return losses
+
+    monkeypatch.setattr(SimulatorModule, "window_loss", poisoned)
+    with pytest.raises(TrainingError, match=r"non-finite loss at training step 3 \(batch \d+; windows \(trajectory"):
+        train_and_evaluate(tiny(tmp_path / "stop", data_dir))
+    assert not (tmp_path / "stop" / "metrics.json").exists()
+    metrics = train_and_evaluate(tiny(tmp_path / "skip", data_dir, "train.nonfinite=skip"))
+    assert metrics["one_step_rmse"] == metrics["one_step_rmse"]  # finite: the NaN batch was skipped
+
+
+def test_nan_gradient_stops_the_run(tmp_path, data_dir, monkeypatch):
+    real = SimulatorModule.on_before_optimizer_step
+
+    def poison(self, optimizer):
+        if self.global_step == 2:
+            next(self.parameters()).grad.fill_(float("inf"))
+        real(self, optimizer)
+
+    monkeypatch.setattr(SimulatorModule, "on_before_optimizer_step", poison)
+    with pytest.raises(TrainingError, match="non-finite gradient at training step 2"):
+        train_and_evaluate(tiny(tmp_path, data_dir))
+
+
+def test_full_disk_fails_clearly_and_keeps_the_earlier_file(tmp_path, monkeypatch):
+    target = tmp_path / "table.md"
+    write_text(target, "earlier result\n")
+
+    def no_space(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr("src.atomic.os.replace", no_space)
+    with pytest.raises(OutputError, match=r"table.md: cannot write \(No space left on device\); the files already"):
+        write_text(target, "new result\n")
+    assert target.read_text() == "earlier result\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["table.md"]
