@@ -1,0 +1,137 @@
+"""Table-driven bad inputs at the command line: every case exits non-zero with a
+message naming the culprit, and no file written before it changes."""
+from __future__ import annotations
+
+import shutil
+import sys
+
+import pytest
+from hydra.core.global_hydra import GlobalHydra
+
+import src.generate
+import src.run
+from src.data.store import ensure_split
+from src.run import train_and_evaluate
+from tests.conftest import compose_config
+from tests.test_beam_data import BAD_FILES
+
+
+def invoke(module, argv, monkeypatch, capsys) -> tuple[int, str]:
+    GlobalHydra.instance().clear()
+    monkeypatch.setattr(sys, "argv", [module.__name__, *argv])
+    try:
+        module.main()
+        code = 0
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else 1
+    return code, capsys.readouterr().err
+
+
+def snapshot(*folders):
+    return {p: (p.stat().st_size, p.stat().st_mtime_ns) for f in folders for p in sorted(f.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def world(tmp_path_factory):
+    """Tiny data for both beams and three finished runs whose checkpoints the cases use."""
+    root = tmp_path_factory.mktemp("world")
+    data = root / "data"
+    runs = {}
+    for name, overrides in {
+        "piers": ["model=piers"],
+        "baseline1": ["model=baseline1"],
+        "plastic": ["model=piers", "data=elastoplastic_beam"],
+    }.items():
+        out = root / "runs" / name
+        train_and_evaluate(compose_config("run", ["scale=tiny", f"paths.data_dir={data}", f"paths.output_dir={out}",
+                                                  *overrides]))
+        runs[name] = out / "checkpoints" / "last.ckpt"
+    return root, data, runs
+
+
+GENERATE_CONFIG_CASES = {
+    "unknown scene": (["data=tower"], 1, "Could not find 'data/tower'"),
+    "unknown key": (["data.youngs=1"], 1, "Key 'youngs' is not in struct"),
+    "unknown material": (["data.material.model=steel"], 2, "data.material.model='steel' is unknown"),
+    "negative modulus": (["data.material.youngs_modulus=-1"], 2, "data.material.youngs_modulus=-1 must be a positive"),
+    "zero area": (["data.geometry.area=0"], 2, "data.geometry.area=0 must be a positive number"),
+    "fractional elements": (["data.geometry.elements=2.5"], 2, "data.geometry.elements=2.5 must be a positive integer"),
+    "unstable step": (["data.solver.substep=0.01"], 2, "data.solver.substep=0.01 s is above the stable limit"),
+    "bad damping modes": (["data.damping.modes=[4,1]"], 2, "data.damping.modes=[4, 1] must be two increasing"),
+}
+
+RUN_CONFIG_CASES = {
+    "unknown model": (["model=transformer"], 1, "Could not find 'model/transformer'"),
+    "unknown ablation": (["ablation=no_gru"], 1, "Could not find 'ablation/no_gru'"),
+    "ablation of baseline": (["model=baseline1", "ablation=zero_hidden"], 2, "ablation=zero_hidden modifies piers"),
+    "no edge forces": (["ablation=no_force_loss", "data.edge_forces=false"], 2, "has no internal forces along edges"),
+    "window too long": (["train.piers.window=500"], 2, "window 500 needs trajectories of at least 503 steps"),
+    "horizon too long": (["eval.horizons=[1000]"], 2, "eval.horizons up to 1000"),
+    "start too early": (["eval.starts=[1]"], 2, "eval.starts=[1]: a rollout needs two recorded steps"),
+    "unknown feature": (["model.features.node=[stress]"], 2, "model.features.node names 'stress'"),
+    "unknown nan policy": (["train.nonfinite=maybe"], 2, "train.nonfinite='maybe' is unknown"),
+    "zero batch": (["train.piers.batch_size=0"], 2, "model.batch_size=0 must be a positive integer"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(GENERATE_CONFIG_CASES))
+def test_bad_generation_config(case, world, monkeypatch, capsys):
+    root, data, _ = world
+    args, code, message = GENERATE_CONFIG_CASES[case]
+    before = snapshot(root)
+    got, err = invoke(src.generate, ["scale=tiny", f"paths.data_dir={data}", *args], monkeypatch, capsys)
+    assert got == code and message in err
+    assert snapshot(root) == before
+
+
+@pytest.mark.parametrize("case", sorted(RUN_CONFIG_CASES))
+def test_bad_run_config(case, world, monkeypatch, capsys, tmp_path):
+    root, data, _ = world
+    args, code, message = RUN_CONFIG_CASES[case]
+    before = snapshot(root)
+    got, err = invoke(src.run, ["scale=tiny", f"paths.data_dir={data}", f"hydra.run.dir={tmp_path}", *args],
+                      monkeypatch, capsys)
+    assert got == code and message in err
+    if code == 2:
+        assert err.strip().splitlines()[-1].startswith("error:")
+    assert snapshot(root) == before
+
+
+@pytest.mark.parametrize("case", sorted(BAD_FILES))
+def test_bad_data_file(case, world, monkeypatch, capsys, tmp_path):
+    root, data, _ = world
+    local = tmp_path / "data"
+    shutil.copytree(data, local)
+    cfg = compose_config("generate", ["scale=tiny", f"paths.data_dir={local}"])
+    path = ensure_split(cfg.data, "train", local).path
+    damage, message = BAD_FILES[case]
+    damage(path)
+    before = snapshot(local, root)
+    got, err = invoke(src.generate, ["scale=tiny", f"paths.data_dir={local}", "splits=[train]"], monkeypatch, capsys)
+    assert got == 2 and message in err and str(path) in err
+    assert snapshot(local, root) == before  # the damaged file is reported, not replaced
+
+
+def checkpoint_cases(runs, tmp_path):
+    junk = tmp_path / "junk.ckpt"
+    junk.write_bytes(b"not a checkpoint")
+    return {
+        "missing checkpoint": ([f"ckpt_path={tmp_path / 'absent.ckpt'}"], "no such checkpoint"),
+        "junk checkpoint": ([f"ckpt_path={junk}"], "not a checkpoint of this harness"),
+        "other scene": ([f"ckpt_path={runs['plastic']}"], "was trained with data='elastoplastic_beam'"),
+        "other model": ([f"ckpt_path={runs['baseline1']}"], "was trained with model='baseline1'"),
+        "other features": ([f"ckpt_path={runs['piers']}", "model.features.globals=[]"], "was trained with features="),
+    }
+
+
+@pytest.mark.parametrize(
+    "case", ["missing checkpoint", "junk checkpoint", "other scene", "other model", "other features"]
+)
+def test_bad_checkpoint(case, world, monkeypatch, capsys, tmp_path):
+    root, data, runs = world
+    args, message = checkpoint_cases(runs, tmp_path)[case]
+    before = snapshot(root)
+    got, err = invoke(src.run, ["scale=tiny", f"paths.data_dir={data}", f"hydra.run.dir={tmp_path / 'run'}", *args],
+                      monkeypatch, capsys)
+    assert got == 2 and message in err
+    assert snapshot(root) == before
