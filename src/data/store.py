@@ -41,7 +41,10 @@ def split_spec(data: DictConfig, split: str) -> dict[str, Any]:
     for group, keys in _NOT_HASHED.items():
         for key in keys:
             spec.get(group, {}).pop(key, None)
-    spec["versions"] = {"format": FORMAT_VERSION, "scene": scene_module(data.scene).VERSION}
+    scene = scene_module(data.scene)
+    spec["versions"] = {"format": FORMAT_VERSION, "scene": scene.VERSION}
+    if hasattr(scene, "source_stamp"):  # converted from files: a replaced or touched file is converted again
+        spec["source"] = scene.source_stamp(data, split)
     return spec
 
 

@@ -1,0 +1,24 @@
+# @package _global_
+# Paper Sec. 4.4, Table A3: all 1000 / 100 / 100 trajectories of 401 frames, 20-step windows,
+# 340,000 iterations, learning rate 1e-3 -> 1e-5. Not given in the paper and chosen here:
+# batch sizes, window stride 1, validation cadence, Baseline I's noise.
+data:
+  steps: null               # all 401 frames
+  splits:
+    train: {trajectories: null}   # every record
+    valid: {trajectories: null}
+    test: {trajectories: null}
+train:
+  max_steps: 340000
+  stride: 1
+  val_every: 10000
+  val_horizon: 398
+  gradient_clip: 1.0
+  lr_start: 1.0e-3
+  lr_end: 1.0e-5
+  piers: {window: 20, batch_size: 1, message_passing: 5}
+  baseline1: {batch_size: 1, message_passing: 15, noise_std: 0.1}
+eval:
+  horizons: [50, 100, 150, 200, 250, 300, 350, 398]   # Table 6's; 398, not 400: 401 frames, rollouts start at 2
+  starts: [2]
+  divergence_factor: 10.0
