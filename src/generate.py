@@ -20,12 +20,16 @@ def split_names(cfg: DictConfig) -> list[str]:
 
 def summary_line(split: str, data, generated: bool) -> str:
     disp = data["displacement"]
-    dynamic = disp - disp[:, :1]  # motion away from the initial (equilibrium) state
+    dynamic = np.abs(disp - disp[:, :1])  # motion away from the initial (equilibrium) state
     a = data.attrs
+    dofs = list(a.get("dofs", ["x", "y", "z"][: disp.shape[-1]]))
+    moves = [i for i, d in enumerate(dofs) if d != "rotation"]
+    peaks = f"peak |u| {dynamic[..., moves].max():8.4f} m"
+    if "rotation" in dofs:
+        peaks += f"  peak |rot| {dynamic[..., dofs.index('rotation')].max():6.3f} rad"
+    stepping = f" ({a['substeps']} substeps)" if isinstance(a.get("substeps"), int) else ""
     return (
-        f"{split:>6}  {data.n_trajectories:5d} traj x {a['steps']:5d} steps  "
-        f"dt {a['dt']:g} s ({a['substeps']} substeps)  "
-        f"peak |u| {np.abs(dynamic[..., :-1]).max():8.4f} m  peak |rot| {np.abs(dynamic[..., -1]).max():6.3f} rad  "
+        f"{split:>6}  {data.n_trajectories:5d} traj x {a['steps']:5d} steps  dt {a['dt']:g} s{stepping}  {peaks}  "
         f"{'generated' if generated else 'cached, made'} in {a['generation_seconds']:.1f} s  {data.path}"
     )
 
