@@ -1,0 +1,24 @@
+# @package _global_
+# Minutes on a 2-core CPU (all splits ~2 min): a coarse flag, FLAGSIMPLE-length trajectories.
+data:
+  geometry:
+    cells: [16, 8]          # 153 nodes, 256 triangles
+  steps: 401                # FLAGSIMPLE's trajectory length: 400-step rollouts fit
+  splits:
+    train: {trajectories: 32}
+    valid: {trajectories: 8}
+    test: {trajectories: 8}
+train:
+  max_steps: 1000
+  stride: 10
+  val_every: 250
+  val_horizon: 100
+  gradient_clip: 1.0
+  lr_start: 1.0e-3
+  lr_end: 1.0e-5
+  piers: {window: 20, batch_size: 4, message_passing: 5}           # Table A3: 20-step windows, 5 steps
+  baseline1: {batch_size: 8, message_passing: 15, noise_std: 0.1}  # Table A3: 15 steps
+eval:
+  horizons: [50, 100, 150, 200, 250, 300, 350, 398]   # Table 6's; 398, not 400: 401 frames, rollouts start at 2
+  starts: [2]
+  divergence_factor: 10.0

@@ -1,0 +1,247 @@
+"""Cloth scene (paper Sec. 4.4): a flag pinned along its pole in gusty wind under
+gravity, in the fields of MeshGraphNets' FLAGSIMPLE.
+
+Each trajectory starts from the flat, stress-free flag at rest (so the displacement
+at t0 is zero and ``reference_position`` is the world position at t0) and records
+the sag and flapping that follow. Recorded per trajectory and data step:
+displacement (x, y, z) from ``reference_position``, velocity and acceleration of the
+solver, and the free-stream wind. As in MeshGraphNets the wind is not a model input,
+so there is no external force field.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Iterator
+
+import numpy as np
+from omegaconf import OmegaConf
+
+from src.checks import non_negative, positive, span
+from src.data.h5 import Schema, SplitPlan
+from src.errors import ConfigError, SolverError
+from src.physics.cloth import DOFS, Air, ClothModel, drag_rate, grid_mesh, simulate
+from src.physics.explicit import CentralDifference
+from src.physics.modal import choose_substep, stable_step
+
+# Bump when the solver's output for an unchanged config changes: cached data is keyed on it.
+VERSION = 1
+
+SCHEMA: Schema = {
+    "reference_position": (("node", 3), "float64"),
+    "mesh_pos": (("node", 2), "float64"),
+    "cells": (("cell", 3), "int64", "index:node"),
+    "node_type": (("node",), "int64"),
+    "boundary": (("node", 3), "uint8", "flag"),
+    "mass": (("node", 3), "float64"),
+    "displacement": (("trajectory", "time", "node", 3), "float64"),
+    "velocity": (("trajectory", "time", "node", 3), "float32"),
+    "acceleration": (("trajectory", "time", "node", 3), "float32"),
+    "wind": (("trajectory", "time", 3), "float32"),
+}
+
+# The explicit drag is stable well below h * rate = 2; this keeps it accurate too.
+_DRAG_STEP_LIMIT = 0.5
+
+
+@dataclass
+class ClothSetup:
+    """A flag ready to integrate: model, stepper, air and the stable substep."""
+
+    model: ClothModel
+    stepper: CentralDifference
+    substeps: int
+    dt: float
+    gravity: np.ndarray  # (3,) m/s^2
+    gravity_force: np.ndarray  # (N, 3)
+    air: Air
+    omega_max: float  # rad/s, highest natural frequency at rest
+    limit: float  # s, stable substep of the scheme at rest
+
+
+def build_model(data: Any) -> ClothModel:
+    g, mat = data.geometry, data.material
+    width, height = positive(g, "width", "data.geometry"), positive(g, "height", "data.geometry")
+    cells = g.get("cells")
+    counts = list(cells) if OmegaConf.is_list(cells) or isinstance(cells, (list, tuple)) else []
+    if len(counts) != 2 or not all(isinstance(c, int) and not isinstance(c, bool) and c >= 1 for c in counts):
+        raise ConfigError(f"data.geometry.cells={cells!r} must be two positive integers [along width, along height]")
+    poisson = non_negative(mat, "poisson", "data.material")
+    if poisson >= 0.5:
+        raise ConfigError(f"data.material.poisson={poisson} must be below 0.5 (a sheet cannot be incompressible)")
+    mesh_pos, tri = grid_mesh(width, height, *counts)
+    reference = np.stack([mesh_pos[:, 0], np.zeros(len(mesh_pos)), mesh_pos[:, 1]], axis=1)
+    return ClothModel(
+        mesh_pos,
+        tri,
+        reference,
+        pinned=mesh_pos[:, 0] == 0.0,
+        areal_density=positive(mat, "areal_density", "data.material"),
+        stretch_stiffness=positive(mat, "stretch_stiffness", "data.material"),
+        poisson=poisson,
+        bending_stiffness=non_negative(mat, "bending_stiffness", "data.material"),
+    )
+
+
+def setup(data: Any) -> ClothSetup:
+    """Model, stable substep and stepper for a cloth config; computed once per
+    physics config and shared by its splits."""
+    physics = {k: v for k, v in OmegaConf.to_container(data, resolve=True).items() if k not in _SIZE_KEYS}
+    key = json.dumps(physics, sort_keys=True)
+    if key not in _SETUPS:
+        _SETUPS[key] = _setup(data)
+    return _SETUPS[key]
+
+
+_SIZE_KEYS = ("splits", "steps", "wind", "name", "report")
+_SETUPS: dict[str, ClothSetup] = {}
+
+
+def _setup(data: Any) -> ClothSetup:
+    model = build_model(data)
+    solver = data.solver
+    dt = positive(data, "dt", "data")
+    alpha = non_negative(data.damping, "mass", "data.damping")
+    beta = non_negative(data.damping, "stiffness", "data.damping")
+    gravity = _vector(data.get("gravity"), "data.gravity")
+    air = Air(
+        density=non_negative(data.air, "density", "data.air"),
+        normal_drag=non_negative(data.air, "normal_drag", "data.air"),
+        tangential_drag=non_negative(data.air, "tangential_drag", "data.air"),
+    )
+    omega = model.max_frequency(positive(solver, "fd_step", "data.solver"))
+    limit = stable_step(np.array([omega]), alpha, beta)
+    requested = None if solver.substep == "auto" else positive(solver, "substep", "data.solver")
+    courant = positive(solver, "courant", "data.solver")
+    if courant > 1:
+        raise ConfigError(f"data.solver.courant={courant} must be at most 1 (a fraction of the stable limit)")
+    substeps = choose_substep(dt, limit, courant, requested, "data.solver.substep")
+    stepper = CentralDifference(model, dt / substeps, alpha, beta)
+    return ClothSetup(model, stepper, substeps, dt, gravity, model.body_force(gravity), air, omega, limit)
+
+
+def sample_wind(data: Any, seed: int, first: int, count: int, steps: int) -> np.ndarray:
+    """Free-stream wind ``(count, T, 3)`` for trajectories ``first .. first+count``: a
+    mean of random speed and horizontal direction plus Ornstein-Uhlenbeck gusts in
+    every component (stationary from t0), faded in by a half-cosine ramp.
+
+    Each trajectory draws from its own generator seeded by (seed, index), so a data
+    set does not depend on how trajectories are batched."""
+    cfg = data.wind
+    low, high = span(cfg, "speed", "data.wind")
+    spread = math.radians(non_negative(cfg, "spread", "data.wind"))
+    intensity = non_negative(cfg, "gust_intensity", "data.wind")
+    tau = positive(cfg, "gust_time", "data.wind")
+    ramp_time = non_negative(cfg, "ramp", "data.wind")
+    dt = float(data.dt)
+    t = np.arange(steps) * dt
+    ramp = 0.5 * (1.0 - np.cos(np.pi * np.clip(t / ramp_time, 0.0, 1.0))) if ramp_time > 0 else np.ones(steps)
+    keep = math.exp(-dt / tau)  # exact OU update over one data step
+    wind = np.empty((count, steps, 3))
+    for i in range(count):
+        rng = np.random.default_rng([seed, first + i])
+        speed = rng.uniform(low, high)
+        azimuth = rng.uniform(-spread, spread)
+        sigma = intensity * speed
+        noise = rng.standard_normal((steps, 3))
+        gust = np.empty((steps, 3))
+        gust[0] = sigma * noise[0]
+        for n in range(1, steps):
+            gust[n] = keep * gust[n - 1] + sigma * math.sqrt(1.0 - keep * keep) * noise[n]
+        mean = speed * np.array([math.cos(azimuth), math.sin(azimuth), 0.0])
+        wind[i] = ramp[:, None] * (mean + gust)
+    return wind
+
+
+def check_drag(cloth: ClothSetup, wind: np.ndarray) -> None:
+    """Refuse wind whose explicit drag would be inaccurate or unstable at the substep."""
+    peak = float(np.sqrt((wind**2).sum(-1)).max(initial=0.0))
+    rate = drag_rate(cloth.air, peak, cloth.model.areal_density)
+    if rate * cloth.stepper.h > _DRAG_STEP_LIMIT:
+        raise SolverError(
+            f"data.wind: gusts up to {peak:.3g} m/s damp the cloth at {rate:.3g} 1/s, too fast for the explicit drag "
+            f"at the substep {cloth.stepper.h:.3g} s (needs <= {_DRAG_STEP_LIMIT / rate:.3g} s; data.solver.substep)"
+        )
+
+
+def plan_split(data: Any, split: str) -> SplitPlan:
+    """How to generate one split; integration happens lazily, chunk by chunk."""
+    spec = data.splits[split]
+    n_traj = positive(spec, "trajectories", f"data.splits.{split}", integer=True)
+    steps = positive(data, "steps", "data", integer=True)
+    if steps < 3:
+        raise ConfigError(f"data.steps={steps} must be at least 3 (two history steps and a target)")
+    batch = positive(data.solver, "batch", "data.solver", integer=True)
+    seed = spec.get("seed")
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        raise ConfigError(f"data.splits.{split}.seed={seed!r} must be an integer >= 0")
+    cloth = setup(data)
+    sample_wind(data, seed, 0, 1, 2)  # check data.wind before the file is opened
+    model = cloth.model
+
+    def chunks() -> Iterator[tuple[int, dict[str, np.ndarray]]]:
+        for first in range(0, n_traj, batch):
+            count = min(batch, n_traj - first)
+            wind = sample_wind(data, seed, first, count, steps)
+            check_drag(cloth, wind)
+            record = simulate(cloth.stepper, wind, cloth.gravity_force, cloth.air, cloth.substeps)
+            yield (
+                first,
+                {
+                    "displacement": record.displacement,
+                    "velocity": record.velocity,
+                    "acceleration": record.acceleration,
+                    "wind": wind,
+                },
+            )
+
+    static = {
+        "reference_position": model.reference,
+        "mesh_pos": model.mesh_pos,
+        "cells": model.cells,
+        "node_type": model.node_type,
+        "boundary": model.fixed.astype(np.uint8),
+        "mass": model.mass,
+    }
+    attrs = {
+        "dt": cloth.dt,
+        "gravity": cloth.gravity.tolist(),
+        "substeps": cloth.substeps,
+        "solver": "explicit central differences (leapfrog), explicit aerodynamic drag",
+        "stable_substep_s": cloth.limit,
+        "max_frequency_hz": cloth.omega_max / (2 * math.pi),
+        "damping_alpha": cloth.stepper.alpha,
+        "damping_beta": cloth.stepper.beta,
+        "dofs": list(DOFS),
+        "n_nodes": model.n_nodes,
+        "n_cells": len(model.cells),
+        "geometry": OmegaConf.to_container(data.geometry, resolve=True),
+        "material": OmegaConf.to_container(data.material, resolve=True),
+        "air": OmegaConf.to_container(data.air, resolve=True),
+        "wind": OmegaConf.to_container(data.wind, resolve=True),
+    }
+    return SplitPlan(n_traj, steps, static, attrs, chunks())
+
+
+def solve_seconds(data: Any, split: str, steps: int) -> float:
+    """Wall time of the solver integrating a split's trajectories for ``steps`` steps,
+    batched as in generation; setup (the highest frequency) is not counted."""
+    short = OmegaConf.merge(data, {"steps": steps})
+    plan = plan_split(short, split)
+    begin = time.perf_counter()
+    for _ in plan.chunks:
+        pass
+    return time.perf_counter() - begin
+
+
+def _vector(value: Any, label: str) -> np.ndarray:
+    try:
+        vec = np.array([float(v) for v in value])
+    except (TypeError, ValueError):
+        vec = np.array([])
+    if vec.shape != (3,) or not np.isfinite(vec).all():
+        raise ConfigError(f"{label}={value!r} must be a world vector of three numbers")
+    return vec
