@@ -164,7 +164,10 @@ BAD_FILES = {
         replace_field("elements", np.stack([np.arange(10), np.arange(1, 11) + 5], 1)),
         "field 'elements' indexes node 0..15, but there are 11",
     ),
-    "boundary flag": (replace_field("boundary", np.full((11, 3), 2, np.uint8)), "field 'boundary' must hold only 0 and 1"),
+    "boundary flag": (
+        replace_field("boundary", np.full((11, 3), 2, np.uint8)),
+        "field 'boundary' must hold only 0 and 1",
+    ),
     "edited": (in_file(lambda f: f["load_scale"].__setitem__(0, 1.0)), "content hash does not match"),
 }
 

@@ -32,8 +32,6 @@ vectorised over trajectories and elements, assembled by one sparse product.
 
 from __future__ import annotations
 
-import ctypes
-import functools
 import math
 from dataclasses import dataclass
 
@@ -43,6 +41,7 @@ from scipy.sparse.linalg import LinearOperator, eigsh
 
 from src.errors import SolverError
 from src.physics.explicit import CentralDifference
+from src.physics.memory import keep_freed_memory
 
 DOFS = ("x", "y", "z")
 NORMAL, HANDLE = 0, 3  # MeshGraphNets node types
@@ -299,7 +298,7 @@ def simulate(
     """Integrate from the flat sheet at rest (or ``start`` = (displacement, velocity))
     under gravity and ``wind`` ``(B, T, 3)``, given at every data step and interpolated
     linearly across substeps; record every data step."""
-    _keep_freed_memory()
+    keep_freed_memory()
     model: ClothModel = stepper.model
     batch, steps = wind.shape[:2]
     h = stepper.h
@@ -351,20 +350,6 @@ def simulate(
                 "the substep is above the stable limit for this state"
             )
     return ClothRecord(disp, vel, acc, energy)
-
-
-@functools.cache
-def _keep_freed_memory() -> None:
-    """The force kernels allocate numpy temporaries of 0.1-10 MB thousands of times per
-    data step; glibc by default returns such blocks to the OS when freed and faults them
-    in again at the next allocation, which doubled the run time here. Keep freed memory
-    in the heap (up to the thresholds below) instead. A no-op where glibc is absent."""
-    try:
-        libc = ctypes.CDLL("libc.so.6")
-    except OSError:
-        return
-    libc.mallopt(-1, 256 << 20)  # M_TRIM_THRESHOLD: keep up to 256 MB of freed heap top
-    libc.mallopt(-3, 64 << 20)  # M_MMAP_THRESHOLD: blocks below 64 MB come from the heap
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:

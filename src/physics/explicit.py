@@ -57,8 +57,13 @@ class CentralDifference:
         f_int, elem, state = self.model.internal_forces(q, state)
         f1, f2 = history
         # d(f_int)/dt at q: 3/2 of the last change minus 1/2 of the one before.
-        f_damp = (self.beta / (2.0 * self.h)) * (3.0 * (f_int - f1) - (f1 - f2))
-        v_next = (self.c_minus * v_half + self.h_over_m * (applied + f_int + f_damp)) / self.c_plus
+        if self.beta:
+            f_damp = (self.beta / (2.0 * self.h)) * (3.0 * (f_int - f1) - (f1 - f2))
+            total = applied + f_int + f_damp
+        else:  # mass-proportional damping only: skip the arithmetic on the hot path
+            f_damp = np.zeros_like(f_int)
+            total = applied + f_int
+        v_next = (self.c_minus * v_half + self.h_over_m * total) / self.c_plus
         v_next = v_next * self.free
         return q + self.h * v_next, v_next, f_int, f_damp, elem, state
 

@@ -1,0 +1,23 @@
+# @package _global_
+# The paper's 400-triangle plate, trajectories long enough for 350-step rollouts behind
+# the paper's 20-step window; all splits generate in about 3 minutes on one CPU core.
+data:
+  steps: 400
+  splits:
+    train: {trajectories: 32}
+    valid: {trajectories: 4}
+    test: {trajectories: 4}
+train:
+  max_steps: 1000
+  stride: 10
+  val_every: 250
+  val_horizon: 100
+  gradient_clip: 1.0
+  lr_start: 1.0e-4               # Sec. 4.3: 1e-4 -> 1e-6
+  lr_end: 1.0e-6
+  piers: {window: 20, batch_size: 4, message_passing: 5}    # 20-step windows (Sec. 4.3); 5 of the paper's 20 steps
+  baseline1: {batch_size: 8, message_passing: 5, noise_std: 0.1}
+eval:
+  horizons: [50, 100, 150, 200, 250, 300, 350]   # Table 5's
+  starts: [2]
+  divergence_factor: 10.0

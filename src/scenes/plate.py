@@ -1,0 +1,250 @@
+"""Plate scene (paper Sec. 4.3, Table 4): a thin elastic plate clamped along one short
+edge, under random nodal forces in x, y and z at every node, integrated by the nonlinear
+shell of ``src.physics.shell`` from its static equilibrium under gravity.
+
+Recorded per trajectory and data step: nodal displacement (x, y, z) from the flat
+reference, velocity, acceleration, external load, and the von Mises stress per node.
+Static fields follow the MeshGraphNets conventions (``mesh_pos``, ``cells``,
+``node_type``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Iterator
+
+import numpy as np
+from omegaconf import OmegaConf
+
+from src.checks import non_negative, one_of, positive, span
+from src.data.h5 import Schema, SplitPlan
+from src.errors import ConfigError
+from src.physics.explicit import CentralDifference, relax_to_equilibrium, simulate
+from src.physics.modal import choose_substep, natural_frequencies, stable_step
+from src.physics.shell import DOFS, NODE_CLAMPED, NODE_NORMAL, ShellModel, ShellState, rectangle_mesh
+from src.scenes.beam import damping_coefficients
+
+# Bump when the solver's output for an unchanged config changes: cached data is keyed on it.
+VERSION = 1
+
+SCHEMA: Schema = {
+    "reference_position": (("node", 3), "float64"),
+    "mesh_pos": (("node", 2), "float64"),
+    "cells": (("cell", 3), "int64", "index:node"),
+    "node_type": (("node",), "int64"),
+    "boundary": (("node", 3), "uint8", "flag"),
+    "mass": (("node", 3), "float64"),
+    "displacement": (("trajectory", "time", "node", 3), "float64"),
+    "velocity": (("trajectory", "time", "node", 3), "float32"),
+    "acceleration": (("trajectory", "time", "node", 3), "float32"),
+    "external_force": (("trajectory", "time", "node", 3), "float32"),
+    "stress": (("trajectory", "time", "node"), "float32"),  # von Mises, Pa
+    "load_scale": (("trajectory",), "float64"),  # std of the nodal forces, N
+}
+
+# Which edge of the rectangle is clamped: (mesh coordinate, at its low or high end).
+CLAMPS = {"x_min": (0, False), "x_max": (0, True), "y_min": (1, False), "y_max": (1, True), "none": None}
+
+
+@dataclass
+class PlateSetup:
+    """A plate ready to integrate: model, stepper and the gravity equilibrium."""
+
+    model: ShellModel
+    stepper: CentralDifference
+    substeps: int
+    dt: float
+    gravity_force: np.ndarray  # (N, 3)
+    equilibrium: np.ndarray  # (1, N, 3)
+    equilibrium_state: ShellState  # B = 1
+    frequencies: np.ndarray  # rad/s, ascending, at the flat reference
+
+
+def build_model(data: Any) -> ShellModel:
+    g, mesh, mat = data.geometry, data.mesh, data.material
+    length, width = positive(g, "length", "data.geometry"), positive(g, "width", "data.geometry")
+    nx = positive(mesh, "length_divisions", "data.mesh", integer=True)
+    ny = positive(mesh, "width_divisions", "data.mesh", integer=True)
+    nu = mat.get("poissons_ratio")
+    if not isinstance(nu, (int, float)) or isinstance(nu, bool) or not 0 <= nu < 0.5:
+        raise ConfigError(f"data.material.poissons_ratio={nu!r} must be a number in [0, 0.5)")
+    pos, cells = rectangle_mesh(length, width, nx, ny)
+    clamp = CLAMPS[one_of(data.supports.clamped_edge, CLAMPS, "data.supports.clamped_edge")]
+    clamped = np.zeros(pos.shape[0], dtype=bool)
+    if clamp is not None:
+        axis, high = clamp
+        end = (length, width)[axis] if high else 0.0
+        clamped = np.isclose(pos[:, axis], end, rtol=0.0, atol=1e-9 * max(length, width))
+    return ShellModel(
+        pos,
+        cells,
+        thickness=positive(g, "thickness", "data.geometry"),
+        youngs_modulus=positive(mat, "youngs_modulus", "data.material"),
+        poissons_ratio=float(nu),
+        density=positive(mat, "density", "data.material"),
+        clamped=clamped,
+    )
+
+
+def setup(data: Any) -> PlateSetup:
+    """Model, stable substep, damping and static equilibrium for a plate config;
+    computed once per physics config and shared by its splits."""
+    physics = {k: v for k, v in OmegaConf.to_container(data, resolve=True).items() if k not in _SIZE_KEYS}
+    physics["solver"].pop("batch", None)  # how many trajectories run at once changes no physics
+    key = json.dumps(physics, sort_keys=True)
+    if key not in _SETUPS:
+        _SETUPS[key] = _setup(data)
+    return _SETUPS[key]
+
+
+_SIZE_KEYS = ("splits", "steps", "loads", "name")
+_SETUPS: dict[str, PlateSetup] = {}
+
+
+def _setup(data: Any) -> PlateSetup:
+    model = build_model(data)
+    if not model.clamped.any():
+        raise ConfigError("data.supports.clamped_edge=none leaves the plate free to move as a rigid body")
+    solver = data.solver
+    dt = positive(data, "dt", "data")
+    reference = model.initial_state(1)
+    fd_step = positive(solver, "fd_step", "data.solver")
+    omega = natural_frequencies(model, np.zeros(model.mass.shape), reference, fd_step)
+    alpha, beta = damping_coefficients(data.damping, omega)
+    requested = None if solver.substep == "auto" else positive(solver, "substep", "data.solver")
+    courant = positive(solver, "courant", "data.solver")
+    limit = stable_step(omega, alpha, beta)
+    substeps = choose_substep(dt, limit, courant, requested, "data.solver.substep")
+    h = dt / substeps
+    gravity = model.body_force(non_negative(data, "gravity", "data"))
+    stepper = CentralDifference(model, h, alpha, beta)
+
+    eq = solver.equilibrium
+    if gravity.any():
+        period = 2.0 * math.pi / omega[0]
+        relax = CentralDifference(model, h, 2.0 * omega[0])  # critical damping of mode 1
+        q_eq, state_eq = relax_to_equilibrium(
+            relax,
+            reference,
+            gravity,
+            ramp_steps=int(positive(eq, "ramp_periods", "data.solver.equilibrium") * period / h),
+            tolerance=positive(eq, "tolerance", "data.solver.equilibrium"),
+            max_steps=int(positive(eq, "max_periods", "data.solver.equilibrium") * period / h),
+        )
+    else:
+        q_eq, state_eq = np.zeros((1, *model.mass.shape)), reference
+    return PlateSetup(model, stepper, substeps, dt, gravity, q_eq, state_eq, omega)
+
+
+def sample_loads(
+    data: Any, seed: int, first: int, count: int, steps: int, model: ShellModel
+) -> tuple[np.ndarray, np.ndarray]:
+    """White-noise nodal forces ``(count, T, N, 3)`` for trajectories ``first ..
+    first+count`` and their standard deviations: fresh Gaussian forces at every data step
+    on every free node in the listed directions, one std per trajectory drawn
+    log-uniformly. Each trajectory has its own generator seeded by (seed, index), so a
+    data set does not depend on how trajectories are batched."""
+    where = "data.loads.white_noise"
+    cfg = data.loads.white_noise
+    dofs = [DOFS.index(one_of(d, DOFS, f"{where}.dofs")) for d in cfg.dofs]
+    if not dofs:
+        raise ConfigError(f"{where}.dofs is empty; list some of {', '.join(DOFS)}")
+    low, high = span(cfg, "force_std", where)
+    mask = np.zeros((model.n_nodes, 3))
+    mask[:, dofs] = 1.0
+    mask *= ~model.fixed
+    force = np.empty((count, steps, model.n_nodes, 3))
+    scale = np.empty(count)
+    for i in range(count):
+        rng = np.random.default_rng([seed, first + i])
+        scale[i] = math.exp(rng.uniform(math.log(low), math.log(high)))
+        force[i] = scale[i] * rng.standard_normal((steps, model.n_nodes, 3)) * mask
+    return force, scale
+
+
+def plan_split(data: Any, split: str) -> SplitPlan:
+    """How to generate one split; integration happens lazily, chunk by chunk."""
+    spec = data.splits[split]
+    n_traj = positive(spec, "trajectories", f"data.splits.{split}", integer=True)
+    steps = positive(data, "steps", "data", integer=True)
+    if steps < 3:
+        raise ConfigError(f"data.steps={steps} must be at least 3 (two history steps and a target)")
+    load_kind = one_of(spec.load, ("white_noise",), f"data.splits.{split}.load")
+    batch = positive(data.solver, "batch", "data.solver", integer=True)
+    plate = setup(data)
+    model = plate.model
+
+    def chunks() -> Iterator[tuple[int, dict[str, np.ndarray]]]:
+        for first in range(0, n_traj, batch):
+            count = min(batch, n_traj - first)
+            force, scale = sample_loads(data, int(spec.seed), first, count, steps, model)
+            record = simulate(
+                plate.stepper,
+                np.repeat(plate.equilibrium, count, axis=0),
+                plate.equilibrium_state.repeat(count),
+                force,
+                plate.gravity_force,
+                plate.substeps,
+            )
+            yield (
+                first,
+                {
+                    "displacement": record.displacement,
+                    "velocity": record.velocity,
+                    "acceleration": record.acceleration,
+                    "external_force": force,
+                    "stress": nodal_stress(model, record.element_output),
+                    "load_scale": scale,
+                },
+            )
+
+    node_type = np.where(model.clamped, NODE_CLAMPED, NODE_NORMAL)
+    static = {
+        "reference_position": model.reference,
+        "mesh_pos": model.mesh_pos,
+        "cells": model.cells,
+        "node_type": node_type,
+        "boundary": model.fixed.astype(np.uint8),
+        "mass": model.mass,
+    }
+    attrs = {
+        "dt": plate.dt,
+        "gravity": float(data.gravity),
+        "substeps": plate.substeps,
+        "damping_alpha": plate.stepper.alpha,
+        "damping_beta": plate.stepper.beta,
+        "natural_frequencies_hz": (plate.frequencies[:6] / (2 * math.pi)).tolist(),
+        "load": load_kind,
+        "dofs": list(DOFS),
+        "node_types": {"normal": NODE_NORMAL, "clamped": NODE_CLAMPED},
+        "geometry": OmegaConf.to_container(data.geometry, resolve=True),
+        "mesh": OmegaConf.to_container(data.mesh, resolve=True),
+        "material": OmegaConf.to_container(data.material, resolve=True),
+        "supports": OmegaConf.to_container(data.supports, resolve=True),
+    }
+    return SplitPlan(n_traj, steps, static, attrs, chunks())
+
+
+def nodal_stress(model: ShellModel, element_output: np.ndarray, block: int = 64) -> np.ndarray:
+    """Von Mises stress per node ``(B, T, N)`` float32 from the recorded per-triangle
+    membrane stresses and moments ``(B, T, E, 6)``, a few time steps at a time to bound
+    the float64 temporaries."""
+    batch, steps = element_output.shape[:2]
+    out = np.empty((batch, steps, model.n_nodes), dtype=np.float32)
+    for t in range(0, steps, block):
+        out[:, t : t + block] = model.nodal_von_mises(element_output[:, t : t + block])
+    return out
+
+
+def solve_seconds(data: Any, split: str, steps: int) -> float:
+    """Wall time of the solver integrating a split's trajectories for ``steps`` steps,
+    batched as in generation; setup (modal analysis, equilibrium) is not counted."""
+    short = OmegaConf.merge(data, {"steps": steps})
+    plan = plan_split(short, split)
+    begin = time.perf_counter()
+    for _ in plan.chunks:
+        pass
+    return time.perf_counter() - begin
