@@ -143,11 +143,12 @@ def bench_train(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
             step(batch)
         seconds = min(seconds, time.perf_counter() - start)
     peak = max(peak, matmul_rate())
-    window_steps = iterations * batch["external_force"].shape[0] * batch["external_force"].shape[1]
+    batch_size, window = batch["displacement"].shape[0], batch["displacement"].shape[1] - 3
+    window_steps = iterations * batch_size * window
     achieved = flops_per_iteration * iterations / seconds
     print(
         f"train {cfg.model.name} on {cfg.data.name} ({cfg.scale.name} scale): batch "
-        f"{batch['external_force'].shape[0]} x window {batch['external_force'].shape[1]}, {iterations} iterations"
+        f"{batch_size} x window {window}, {iterations} iterations"
     )
     print(
         f"  {window_steps / seconds:,.0f} window-steps/s, {achieved / 1e9:.1f} GFLOP/s achieved; "
@@ -159,8 +160,8 @@ def bench_train(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
                 "scene": cfg.data.name,
                 "scale": cfg.scale.name,
                 "model": cfg.model.name,
-                "batch": int(batch["external_force"].shape[0]),
-                "window": int(batch["external_force"].shape[1]),
+                "batch": batch_size,
+                "window": window,
                 "window_steps_per_s": round(window_steps / seconds),
                 "gflops_achieved": round(achieved / 1e9, 2),
                 "gflops_matmul_peak": round(peak / 1e9, 2),

@@ -24,10 +24,7 @@ def rollout_windows(data: Trajectories, starts: list[int], horizon: int) -> Traj
     """Every test trajectory cut at every start into a window beginning two steps
     before it, stacked along the trajectory axis, so one batched rollout covers all."""
 
-    def cut(x: torch.Tensor | None) -> torch.Tensor | None:
-        return None if x is None else torch.cat([x[:, s - 2 : s + horizon + 1] for s in starts])
-
-    return Trajectories(cut(data.displacement), cut(data.external_force), cut(data.internal_force))
+    return data.map(lambda x: torch.cat([x[:, s - 2 : s + horizon + 1] for s in starts]))
 
 
 def check_horizons(eval_cfg: DictConfig, steps: int) -> tuple[list[int], list[int]]:
@@ -49,7 +46,7 @@ def evaluate(
     horizon = max(horizons)
     module.eval()
 
-    pred_one = one_step(module, test)
+    pred_one, extras_one = one_step(module, test)
     one = rmse(pred_one, test.displacement[:, 3:])
     d = test.displacement
     # Reference: the integrator with zero acceleration, d(n+1) = 2 d(n) - d(n-1). A model
@@ -58,7 +55,7 @@ def evaluate(
 
     windows = rollout_windows(test, starts, horizon)
     begin = time.perf_counter()
-    pred = rollout(module, windows, start=2, steps=horizon)
+    pred, extras = rollout(module, windows, start=2, steps=horizon)
     rollout_seconds = time.perf_counter() - begin
     truth = windows.displacement[:, 3 : 3 + horizon]
     steps = torch.arange(1, horizon + 1, dtype=truth.dtype)[None, :, None, None]
@@ -76,8 +73,20 @@ def evaluate(
         f["ground_truth"] = truth.numpy()
         f["trajectory"] = torch.arange(n_test).repeat(len(starts)).numpy()
         f["start"] = torch.tensor(starts).repeat_interleave(n_test).numpy()
-        f.attrs["note"] = "displacements of rollout steps 1..H after each start; (window, step, node, dof)"
+        for name, value in extras.items():
+            f[f"{name}_prediction"] = value.numpy()
+            f[f"{name}_ground_truth"] = windows.targets[name][:, 3 : 3 + horizon].numpy()
+        f.attrs["note"] = "states of rollout steps 1..H after each start; (window, step, node, channel)"
 
+    # Extra node targets (the plate's stress): RMSE of the prediction at each step, like
+    # the displacements, and no number past divergence.
+    targets = {
+        name: {
+            "one_step_rmse": rmse(extras_one[name], test.targets[name][:, 3:]),
+            "rollout_rmse": rollout_rmse(value, windows.targets[name][:, 3 : 3 + horizon], horizons, diverged),
+        }
+        for name, value in extras.items()
+    }
     return {
         "one_step_rmse": one,
         "rollout_rmse": rollout_rmse(pred, truth, horizons, diverged),
@@ -86,4 +95,5 @@ def evaluate(
         "rollout_seconds_per_step": rollout_seconds / (horizon * pred.shape[0]),
         "solver_seconds_per_step": solver_seconds / (solver_steps * n_test),
         "rollouts": pred.shape[0],
+        "targets": targets,
     }

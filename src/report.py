@@ -22,6 +22,7 @@ from src import provenance
 from src.atomic import write_text
 
 ROWS = ["Piers", "Baseline I", "Baseline II", "Baseline III"]
+DISPLACEMENT = "displacement"
 REFERENCE = "Zero acceleration"  # d(n+1) = 2 d(n) - d(n-1): what a model must beat
 
 
@@ -55,11 +56,16 @@ def collect(runs: Path) -> tuple[pd.DataFrame, list[str]]:
                 "date",
             )
         }
-        row["table"] = m["config"]["data"]["report"]["table"]
-        row["title"] = m["config"]["data"]["report"]["title"]
-        row["unit"] = float(m["config"]["data"]["report"]["unit"])
+        report = m["config"]["data"]["report"]
+        row.update(table=report["table"], title=report["title"], unit=float(report["unit"]), quantity=DISPLACEMENT)
         row.update({int(h): v for h, v in m["rollout_rmse"].items()})
         records.append(row)
+        for name, errors in m.get("targets", {}).items():  # extra node targets, e.g. the plate's stress
+            spec = report["targets"][name]
+            extra = {**row, "quantity": name, "unit": float(spec["unit"]), "si": spec["si"]}
+            extra["one_step_rmse"] = errors["one_step_rmse"]
+            extra.update({int(h): v for h, v in errors["rollout_rmse"].items()})
+            records.append(extra)
         if "reference" in m:  # the zero-acceleration integrator on the same test windows
             ref = {**row, "label": REFERENCE, "one_step_rmse": m["reference"]["one_step_rmse"], "diverged_at": None}
             ref.update({int(h): v for h, v in m["reference"]["rollout_rmse"].items()})
@@ -126,41 +132,62 @@ def format_table(summary: pd.DataFrame, horizons: list[int]) -> pd.DataFrame:
 def write_tables(df: pd.DataFrame, incomplete: list[str], out: Path) -> list[Path]:
     written = []
     for (scene, scale), runs in df.groupby(["scene", "scale"]):
-        horizons = horizon_columns(runs)
-        summary = summarise(runs)
-        table = format_table(summary, horizons)
-        first = runs.iloc[0]
+        main = runs[runs["quantity"] == DISPLACEMENT]
+        models = main[main["label"] != REFERENCE]
+        first = main.iloc[0]
         stem = first["table"] if scale == "default" else f"{first['table']}_{scale}"
         base = out / str(scene) / stem
-        unit = f"{first['unit']:.0e}".replace("e-0", "e-")
         note = [
             f"# {first['table'].replace('table', 'Table ')}: {first['title']} ({scale} scale)",
             "",
-            f"RMSE of displacements (Eq. 13, x {unit}); numbers in brackets are the relative decrease of RMSE "
-            "from Piers to the baseline. Run times: training wall time, rollout time per simulated step and "
-            "trajectory (batched over the test set), and the reference solver's time per step for the same "
-            f"test trajectories. {REFERENCE}: the integrator with a(n) = 0 on the same test windows, which "
+            f"RMSE of displacements (Eq. 13, x {_unit(first['unit'])} m); numbers in brackets are the relative "
+            "decrease of RMSE from Piers to the baseline. Run times: training wall time, rollout time per simulated "
+            "step and trajectory (batched over the test set), and the reference solver's time per step for the "
+            f"same test trajectories. {REFERENCE}: the integrator with a(n) = 0 on the same test windows, which "
             "a model must beat to have learned anything of the dynamics.",
             "",
-            table.to_markdown(),
+            _write_quantity(main, base, with_times=True).to_markdown(),
+        ]
+        for quantity, extra in runs[runs["quantity"] != DISPLACEMENT].groupby("quantity"):
+            note += [
+                "",
+                f"RMSE of the predicted {quantity} (x {_unit(extra.iloc[0]['unit'])} {extra.iloc[0]['si']}), "
+                "same runs and horizons:",
+                "",
+                _write_quantity(extra, base.with_name(f"{stem}_{quantity}"), with_times=False).to_markdown(),
+            ]
+        note += [
             "",
             f"- command: `python -m src.run experiment={first['table']} scale={scale}` then `python -m src.report`",
-            f"- runs: {len(runs)}; commits: {', '.join(sorted(set(runs['commit'])))}",
-            f"- machine: {'; '.join(sorted(set(runs['machine'])))}",
-            f"- run dates: {min(runs['date'])} to {max(runs['date'])}; total training time "
-            f"{runs['train_seconds'].sum() / 60:.1f} min",
+            f"- runs: {len(models)}; commits: {', '.join(sorted(set(models['commit'])))}",
+            f"- machine: {'; '.join(sorted(set(models['machine'])))}",
+            f"- run dates: {min(models['date'])} to {max(models['date'])}; total training time "
+            f"{models['train_seconds'].sum() / 60:.1f} min",
             f"- report written {provenance.now()} at commit {provenance.git_commit()}",
         ]
         skipped = [p for p in incomplete if f"/{scene}/{scale}/" in p]
         if skipped:
             note.append(f"- incomplete runs left out: {', '.join(skipped)}")
         write_text(base.with_suffix(".md"), "\n".join(note) + "\n")
-        flat = summary.copy()
-        flat.columns = [f"{a}_{b}" for a, b in flat.columns]
-        write_text(base.with_suffix(".csv"), flat.to_csv(index_label="model"))
-        write_text(base.with_suffix(".tex"), table.to_latex(escape=True))
         written.append(base.with_suffix(".md"))
     return written
+
+
+def _write_quantity(runs: pd.DataFrame, base: Path, with_times: bool) -> pd.DataFrame:
+    """Summarise one quantity's runs, write its CSV and LaTeX, return the display table."""
+    summary = summarise(runs)
+    table = format_table(summary, horizon_columns(runs))
+    if not with_times:
+        table = table.drop(columns=["train (s)", "rollout (ms/step)", "solver (ms/step)"])
+    flat = summary.copy()
+    flat.columns = [f"{a}_{b}" for a, b in flat.columns]
+    write_text(base.with_suffix(".csv"), flat.to_csv(index_label="model"))
+    write_text(base.with_suffix(".tex"), table.to_latex(escape=True))
+    return table
+
+
+def _unit(value: float) -> str:
+    return f"{value:.0e}".replace("e-0", "e-").replace("e+0", "e")
 
 
 def main(argv: list[str] | None = None) -> None:

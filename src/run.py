@@ -118,6 +118,7 @@ def build_module(cfg: DictConfig, dm: TrajectoryDataModule, train_config: str = 
         val_horizon=int(cfg.train.val_horizon),
         signature={**signature(cfg, dm), "train_config": train_config},
         nonfinite=str(cfg.train.nonfinite),
+        targets=list(dm.targets),
     )
 
 

@@ -68,7 +68,7 @@ RUN_CONFIG_CASES = {
     "window too long": (["train.piers.window=500"], 2, "window 500 needs trajectories of at least 503 steps"),
     "horizon too long": (["eval.horizons=[1000]"], 2, "eval.horizons up to 1000"),
     "start too early": (["eval.starts=[1]"], 2, "eval.starts=[1]: a rollout needs two recorded steps"),
-    "unknown feature": (["model.features.node=[stress]"], 2, "model.features.node names 'stress'"),
+    "unknown feature": (["data.inputs.piers.node=[stress]"], 2, "model.features.node names 'stress'"),
     "unknown nan policy": (["train.nonfinite=maybe"], 2, "train.nonfinite='maybe' is unknown"),
     "zero batch": (["train.piers.batch_size=0"], 2, "model.batch_size=0 must be a positive integer"),
 }
@@ -120,7 +120,7 @@ def checkpoint_cases(runs, tmp_path):
         "junk checkpoint": ([f"ckpt_path={junk}"], "not a checkpoint of this harness"),
         "other scene": ([f"ckpt_path={runs['plastic']}"], "was trained with data='elastoplastic_beam'"),
         "other model": ([f"ckpt_path={runs['baseline1']}"], "was trained with model='baseline1'"),
-        "other features": ([f"ckpt_path={runs['piers']}", "model.features.globals=[]"], "was trained with features="),
+        "other features": ([f"ckpt_path={runs['piers']}", "data.inputs.piers.globals=[]"], "was trained with features="),
     }
 
 

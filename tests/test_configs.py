@@ -48,9 +48,9 @@ def test_ablations_patch_piers_only_where_they_should():
     base = compose_config("run", ["model=piers", "paths.output_dir=/x"])
     zero = compose_config("run", ["model=piers", "ablation=zero_hidden", "paths.output_dir=/x"])
     no_force = compose_config("run", ["model=piers", "ablation=no_force_loss", "paths.output_dir=/x"])
-    assert base.model.hidden_init == "internal_force" and base.model.loss.force_weight == 0.01
+    assert base.model.hidden_init == "physical" and base.model.loss.force_weight == 0.01
     assert zero.model.hidden_init == "zero" and zero.model.loss.force_weight == 0.01
-    assert no_force.model.hidden_init == "internal_force" and no_force.model.loss.force_weight == 0.0
+    assert no_force.model.hidden_init == "physical" and no_force.model.loss.force_weight == 0.0
 
 
 def test_baseline_three_is_refused_on_a_scene_without_edge_forces():
@@ -60,7 +60,7 @@ def test_baseline_three_is_refused_on_a_scene_without_edge_forces():
 
 
 @pytest.mark.parametrize("experiment", EXPERIMENTS)
-def test_experiments_are_multiruns_over_all_four_models(experiment):
+def test_experiments_are_multiruns_over_every_defined_model(experiment):
     cfg = compose_config("run", [f"experiment={experiment}", "paths.output_dir=/x"], return_hydra_config=True)
     assert cfg.hydra.mode.name == "MULTIRUN"
     params = cfg.hydra.sweeper.params
@@ -72,7 +72,10 @@ def test_experiments_are_multiruns_over_all_four_models(experiment):
         )
         if defined(model, ablation, run.data.name):
             labels.add(run.ablation.label or run.model.label)
-    assert labels == {"Piers", "Baseline I", "Baseline II", "Baseline III"}
+    run = compose_config("run", [f"experiment={experiment}", "paths.output_dir=/x"])
+    # Baseline III removes the force loss, which exists only where forces act along edges.
+    expected = {"Piers", "Baseline I", "Baseline II"} | ({"Baseline III"} if run.data.edge_forces else set())
+    assert labels == expected
 
 
 def test_paper_scale_carries_the_paper_hyperparameters():

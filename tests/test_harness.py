@@ -114,7 +114,7 @@ def test_checkpoint_reloads_and_gives_the_same_predictions(finished_runs):
     windows = rollout_windows(dm.trajectories("test"), list(cfg.eval.starts), max(cfg.eval.horizons))
     with h5py.File(out / "rollouts.h5") as f:
         saved = torch.from_numpy(f["prediction"][()])
-    assert torch.equal(rollout(module, windows, 2, max(cfg.eval.horizons)), saved)
+    assert torch.equal(rollout(module, windows, 2, max(cfg.eval.horizons))[0], saved)
     # The standardisation statistics travel inside the checkpoint.
     assert torch.equal(module.norm["acceleration"].mean, dm.statistics["acceleration"][0])
 
@@ -144,7 +144,7 @@ def test_rollout_of_exact_accelerations_reproduces_the_ground_truth(tmp_path, da
     steps = test.steps - 3
     exact = acceleration(d[:, 1:-2], d[:, 2:-1], d[:, 3:], dm.graph.dt)
     module.net = Oracle(module.norm["acceleration"](exact))
-    pred = rollout(module, test, 2, steps)
+    pred, _ = rollout(module, test, 2, steps)
     # Only the float32 standardisation of the accelerations separates them.
     assert (pred - d[:, 3:]).abs().max() < 1e-6 * d.abs().max()
 
@@ -196,7 +196,7 @@ def test_impossible_window_or_horizon_is_refused(tmp_path, data_dir):
 
 
 def test_unknown_feature_name_is_refused(tmp_path, data_dir):
-    cfg = run_config(tmp_path, data_dir, "model.features.node=[displacement,stress]")
+    cfg = run_config(tmp_path, data_dir, "data.inputs.piers.node=[displacement,stress]")
     with pytest.raises(ConfigError, match="model.features.node names 'stress'"):
         build_module(cfg, datamodule(run_config(tmp_path, data_dir)))
 
@@ -212,11 +212,9 @@ def test_missing_data_file_is_named(tmp_path):
 @pytest.mark.parametrize(
     "args, message",
     [
+        # The real entry point; tests/test_bad_inputs.py runs the full table in-process.
         (["model=transformer"], "Could not find 'model/transformer'"),
-        (["data=tower"], "Could not find 'data/tower'"),
-        (["ablation=no_gru"], "Could not find 'ablation/no_gru'"),
         (["model=baseline1", "ablation=zero_hidden"], "error: ablation=zero_hidden modifies piers"),
-        (["ckpt_path=/nonexistent.ckpt"], "error: ckpt_path=/nonexistent.ckpt: no such checkpoint"),
     ],
 )
 def test_command_line_errors_name_the_culprit(tmp_path, data_dir, args, message):

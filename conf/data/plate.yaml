@@ -5,10 +5,23 @@
 name: plate
 scene: plate
 edge_forces: false          # internal forces live in triangles, not along edges: no Piers force loss
+inputs:                     # what each model sees (Table A2), names from src/graphs/mesh.py
+  piers:                    # previous velocity and acceleration, current displacement, node type, loads
+    node: [prev_velocity, prev_acceleration, displacement, node_type]
+    force: [external_force]
+    edge: [mesh_edge, world_edge]   # (u_ij, |u_ij|, x_ij, |x_ij|), Sec. 4.3
+    globals: []
+  baseline1:
+    node: [prev_velocity, prev_acceleration, displacement, node_type]
+    force: [external_force]
+    edge: [mesh_edge, world_edge]
+    globals: []
 report:
   table: table5             # the paper's table for this scene
   title: One-step and multi-step displacement prediction error for the elastic plate
   unit: 1.0e-3              # errors are shown in multiples of this (as in the paper)
+  targets:
+    stress: {unit: 1.0e6, si: Pa}   # von Mises stress errors in MPa
 geometry:                   # Table 4
   length: 0.1               # m, along x; the clamped short edge is at x = 0
   width: 0.05               # m, along y

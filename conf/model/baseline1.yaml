@@ -4,15 +4,12 @@ name: baseline1
 label: Baseline I
 window: 1
 batch_size: ${train.baseline1.batch_size}
-features:
-  node: [displacement, boundary, velocity, prev_velocity, prev_acceleration]  # Vd, two velocities, acceleration
-  force: [external_force]
-  edge: [prev_chord, chord]              # the same edge input as Piers, for a fair comparison
-  globals: [gravity, dt]
+features: ${data.inputs.baseline1}      # per scene (Tables A1-A3); the same edge input as Piers
 hidden_init: zero                        # no hidden state
 loss:
   acc_weight: 1.0
   force_weight: 0.0
+  stress_weight: 1.0                     # extra node target where the scene records it (plate)
 noise:
   std: ${train.baseline1.noise_std}      # x the std of one step's displacement change
   gamma: 0.1                             # MeshGraphNets' target correction

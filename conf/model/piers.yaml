@@ -4,18 +4,16 @@ name: piers
 label: Piers
 window: ${train.piers.window}            # time steps per training window (paper: 1000)
 batch_size: ${train.piers.batch_size}    # windows per batch
-features:                                # from src/graphs/<scene>.py
-  node: [prev_displacement, displacement, boundary]   # Eq. 5: d(n-1), Vd = (d(n), b)
-  force: [external_force]                              # Eq. 5: Ve, used in the node update only
-  edge: [prev_chord, chord]                            # Eq. 6: (cos, sin, dl) at n-1 and n
-  globals: [gravity, dt]                               # u = (g, dt)
-hidden_init: internal_force              # Eq. 7: element forces at the window start; zero = Baseline II
+features: ${data.inputs.piers}          # per scene (Tables A1-A3), names from src/graphs/<scene>.py
+hidden_init: physical                    # Eq. 7 (beams: element forces at the window start; meshes:
+                                         # mesh-space edges, Tables A2-A3); zero = Baseline II
 loss:
   acc_weight: 1.0                        # c1, Eq. 12
   force_weight: 0.01                     # c2, Eq. 12; 0 = Baseline III
+  stress_weight: 1.0                     # extra node target where the scene records it (plate)
 noise:
-  std: 0.0                               # no training noise on beams (paper: plate and cloth only)
-  gamma: 0.1
+  std: ${train.piers.noise_std}          # x the std of one step's displacement change; the paper adds
+  gamma: 0.1                             # noise on plate and cloth only
 net:
   _target_: src.models.piers.Piers
   hidden_size: 6                         # = the six element end forces

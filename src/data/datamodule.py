@@ -9,7 +9,7 @@ Fixed-topology graphs are stacked densely: ``(batch, time, nodes, channels)``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import lightning as L
 import numpy as np
@@ -21,7 +21,7 @@ from src.checks import positive_value
 from src.data.h5 import TrajectorySet
 from src.data.store import ensure_split, load_split
 from src.errors import ConfigError
-from src.graphs import graph_from_split
+from src.graphs import graph_from_split, graph_module
 from src.graphs.statistics import feature_statistics
 
 HISTORY = 3  # displacement steps n-2, n-1, n behind each prediction
@@ -30,24 +30,38 @@ HISTORY = 3  # displacement steps n-2, n-1, n behind each prediction
 @dataclass
 class Trajectories:
     """Whole trajectories of one split as tensors (float64 displacements, so that
-    second differences keep their precision)."""
+    second differences keep their precision). Fields a scene does not record are None
+    or absent: loads (cloth), element forces (meshes), extra node targets (beams)."""
 
     displacement: torch.Tensor  # (R, T, N, D)
-    external_force: torch.Tensor  # (R, T, N, D)
+    external_force: torch.Tensor | None  # (R, T, N, D)
     internal_force: torch.Tensor | None  # (R, T, E, k), where the scene has edge forces
+    targets: dict[str, torch.Tensor] = field(default_factory=dict)  # name -> (R, T, N, k), e.g. stress
 
     @classmethod
-    def from_split(cls, data: TrajectorySet) -> "Trajectories":
-        force = data.arrays.get("internal_force")
-        return cls(
-            torch.from_numpy(data["displacement"]).to(torch.float64),
-            torch.from_numpy(data["external_force"].astype(np.float64)),
-            None if force is None else torch.from_numpy(force.astype(np.float64)),
-        )
+    def from_split(cls, data: TrajectorySet, targets: tuple[str, ...] = ()) -> "Trajectories":
+        def tensor(name: str) -> torch.Tensor | None:
+            value = data.arrays.get(name)
+            return None if value is None else torch.from_numpy(value.astype(np.float64))
+
+        extra = {}
+        for name in targets:
+            value = tensor(name)
+            if value is not None:
+                extra[name] = value if value.dim() == 4 else value[..., None]
+        return cls(tensor("displacement"), tensor("external_force"), tensor("internal_force"), extra)
 
     @property
     def steps(self) -> int:
         return self.displacement.shape[1]
+
+    def map(self, fn) -> "Trajectories":
+        """The same trajectories with ``fn`` applied to every time series."""
+        keep = lambda x: None if x is None else fn(x)  # noqa: E731
+        return Trajectories(
+            fn(self.displacement), keep(self.external_force), keep(self.internal_force),
+            {k: fn(v) for k, v in self.targets.items()},
+        )
 
 
 class WindowDataset(Dataset):
@@ -72,8 +86,11 @@ class WindowDataset(Dataset):
         item = {
             "window": torch.tensor([i, s]),  # (trajectory, first predicted step), for messages
             "displacement": d.displacement[i, s - 2 : s + w + 1],
-            "external_force": d.external_force[i, s : s + w],
         }
+        if d.external_force is not None:
+            item["external_force"] = d.external_force[i, s : s + w]
+        for name, values in d.targets.items():  # extra targets of the predicted states s+1 .. s+W
+            item[name] = values[i, s + 1 : s + w + 1]
         if d.internal_force is not None:
             item["internal_force_start"] = d.internal_force[i, s - 1]
             item["internal_force_end"] = d.internal_force[i, s + w - 1]
@@ -139,7 +156,9 @@ class TrajectoryDataModule(L.LightningDataModule):
         if self.sets:
             return
         self.sets = {split: load_split(self.data_cfg, split, self.data_dir) for split in self.splits}
-        self._tensors = {split: Trajectories.from_split(data) for split, data in self.sets.items()}
+        self.targets = tuple(graph_module(self.data_cfg.scene).EXTRA_TARGETS)
+        self._tensors = {split: Trajectories.from_split(data, self.targets) for split, data in self.sets.items()}
+        self.targets = tuple(t for t in self.targets if t in self._tensors["train"].targets)  # those recorded
         self.graph = graph_from_split(self.data_cfg.scene, self.sets["train"])
         self.statistics = feature_statistics(self.graph, self.trajectories("train"))
 

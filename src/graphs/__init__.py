@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from src.checks import one_of
 from src.data.h5 import TrajectorySet
-from src.graphs import beam
+from src.graphs import beam, mesh
 
-GRAPHS = {"beam": beam}
+GRAPHS = {"beam": beam, "plate": mesh, "cloth": mesh, "flag_simple": mesh}
 
 
 def graph_module(scene: str):

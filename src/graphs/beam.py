@@ -11,28 +11,26 @@ from __future__ import annotations
 
 import torch
 
-from src.kinematics import acceleration, velocity
+from src.graphs.history import KINEMATIC_FEATURES, kinematic_features
 
-# Feature name -> channels. Node features come from the displacement history.
+# Feature name -> channels.
 NODE_FEATURES = {
-    "prev_displacement": 3,  # d(n-1), Eq. 5
-    "displacement": 3,  # d(n), Eq. 5 (Vd)
+    **KINEMATIC_FEATURES,
     "boundary": 3,  # fixed flags b, Eq. 5 (Vd)
-    "velocity": 3,  # (d(n) - d(n-1)) / dt, Baseline I (Table A1)
-    "prev_velocity": 3,  # (d(n-1) - d(n-2)) / dt
-    "prev_acceleration": 3,  # second difference at n-1
     "external_force": 3,  # Ve, Eq. 5
 }
 EDGE_FEATURES = {"chord": 3, "prev_chord": 3}  # (cos beta, sin beta, delta l) at n and n-1, Eq. 6
 GLOBAL_FEATURES = {"gravity": 1, "dt": 1}  # u, Eq. 4
 HIDDEN_SIZE = 6  # element end forces on sender and receiver, Eq. 7
 OUTPUT_SIZE = 3  # node accelerations (x, y, rotation)
+EXTRA_TARGETS: dict[str, int] = {}  # node outputs besides accelerations
 
 
 class BeamGraph:
     """Fixed topology and reference geometry of one beam; tensors on one device."""
 
     history = 3  # steps of displacement every feature set may use: n-2, n-1, n
+    edge_forces = True  # element end forces are recorded: the force loss is defined
 
     def __init__(self, reference, elements, boundary, dt: float, gravity: float) -> None:
         as_tensor = lambda a, dtype: torch.as_tensor(a, dtype=dtype)  # noqa: E731
@@ -60,19 +58,13 @@ class BeamGraph:
             setattr(self, name, getattr(self, name).to(device))
         return self
 
-    def node_features(self, history: torch.Tensor, force: torch.Tensor) -> dict[str, torch.Tensor]:
+    def node_features(self, history: torch.Tensor, force: torch.Tensor | None) -> dict[str, torch.Tensor]:
         """``history (..., 3, N, 3)``, ``force (..., N, 3)`` -> named ``(..., N, c)``."""
-        d2, d1, d0 = history.unbind(-3)
-        v0 = velocity(d1, d0, self.dt)
-        return {
-            "prev_displacement": d1,
-            "displacement": d0,
-            "boundary": self.fixed.to(history.dtype).expand_as(d0),
-            "velocity": v0,
-            "prev_velocity": velocity(d2, d1, self.dt),
-            "prev_acceleration": acceleration(d2, d1, d0, self.dt),
-            "external_force": force,
-        }
+        out = kinematic_features(history, self.dt)
+        out["boundary"] = self.fixed.to(history.dtype).expand_as(out["displacement"])
+        if force is not None:
+            out["external_force"] = force
+        return out
 
     def edge_features(self, history: torch.Tensor) -> dict[str, torch.Tensor]:
         return {"chord": self._chord(history[..., 2, :, :]), "prev_chord": self._chord(history[..., 1, :, :])}
@@ -83,9 +75,10 @@ class BeamGraph:
             "dt": torch.full((*batch_shape, 1), self.dt, dtype=dtype),
         }
 
-    def hidden_state(self, internal_force: torch.Tensor) -> torch.Tensor:
-        """Element end forces ``(..., E, 6)`` -> per directed edge ``(..., 2E, 6)``:
-        forward edges as stored, reverse edges with sender and receiver halves swapped."""
+    def physical_hidden(self, internal_force: torch.Tensor, batch_shape: torch.Size | None = None) -> torch.Tensor:
+        """Eq. 7: element end forces ``(..., E, 6)`` -> per directed edge ``(..., 2E, 6)``,
+        forward edges as stored, reverse edges with sender and receiver halves swapped.
+        The same map gives the force-loss target (Eq. 12)."""
         swapped = torch.cat([internal_force[..., 3:], internal_force[..., :3]], dim=-1)
         return torch.cat([internal_force, swapped], dim=-2)
 

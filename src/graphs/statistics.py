@@ -14,20 +14,24 @@ Statistics = dict[str, tuple[torch.Tensor, torch.Tensor]]
 
 def feature_statistics(graph, trajectories) -> Statistics:
     """Mean and std of every node, edge and global feature the graph offers, of the
-    target accelerations (free degrees of freedom only) and of the hidden states, over
-    all predicted steps n = 2 .. T-2 of every training trajectory."""
+    target accelerations (free degrees of freedom only), of the physical hidden states
+    and of any extra targets, over all predicted steps n = 2 .. T-2 of every training
+    trajectory."""
     moments: dict[str, RunningMoments] = defaultdict(RunningMoments)
     free = ~graph.fixed
     steps = trajectories.steps
+    loads = trajectories.external_force
     for i in range(trajectories.displacement.shape[0]):
         d = trajectories.displacement[i]
         history = torch.stack([d[0 : steps - 3], d[1 : steps - 2], d[2 : steps - 1]], dim=1)
-        force = trajectories.external_force[i, 2 : steps - 1]
+        force = None if loads is None else loads[i, 2 : steps - 1]
         for name, x in {**graph.node_features(history, force), **graph.edge_features(history)}.items():
             moments[name].add(x)
         moments["acceleration"].add(acceleration(d[1 : steps - 2], d[2 : steps - 1], d[3:steps], graph.dt), free)
-        if trajectories.internal_force is not None:
-            moments["hidden"].add(graph.hidden_state(trajectories.internal_force[i]))
+        forces = None if trajectories.internal_force is None else trajectories.internal_force[i]
+        moments["hidden"].add(graph.physical_hidden(forces, torch.Size([1])))
+        for name, values in trajectories.targets.items():
+            moments[name].add(values[i, 3:])
     stats = {name: m.result() for name, m in moments.items()}
     for name, value in graph.global_features(torch.Size([1]), torch.float64).items():
         stats[name] = (value[0], torch.zeros_like(value[0]))

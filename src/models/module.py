@@ -49,6 +49,7 @@ class SimulatorModule(L.LightningModule):
         val_horizon: int,
         signature: dict[str, Any],
         nonfinite: str = "stop",
+        targets: list[str] | None = None,
     ) -> None:
         super().__init__()
         self.save_hyperparameters()
@@ -60,6 +61,7 @@ class SimulatorModule(L.LightningModule):
             "globals": spec.GLOBAL_FEATURES,
         }
         self.features = {g: list(features.get(g) or []) for g in GROUPS}
+        self.targets = list(targets or [])  # extra node outputs after the accelerations, e.g. stress
         sizes = {}
         for group in GROUPS:
             for name in self.features[group]:
@@ -76,15 +78,22 @@ class SimulatorModule(L.LightningModule):
             force_in=sizes["force"],
             edge_in=sizes["edge"],
             global_in=sizes["globals"],
-            out=spec.OUTPUT_SIZE,
+            out=spec.OUTPUT_SIZE + sum(spec.EXTRA_TARGETS[t] for t in self.targets),
         )
         if nonfinite not in ("stop", "skip"):
             raise ConfigError(f"train.nonfinite={nonfinite!r} is unknown; expected stop or skip")
-        if hidden_init not in ("internal_force", "zero"):
-            raise ConfigError(f"model.hidden_init={hidden_init!r} is unknown; expected internal_force or zero")
+        if hidden_init not in ("physical", "zero"):
+            raise ConfigError(f"model.hidden_init={hidden_init!r} is unknown; expected physical or zero")
+        if 0 < self.net.hidden_size < spec.HIDDEN_SIZE:
+            raise ConfigError(
+                f"model.net.hidden_size={self.net.hidden_size} is smaller than data.scene={scene}'s physical "
+                f"hidden state ({spec.HIDDEN_SIZE} channels)"
+            )
         self.norm = nn.ModuleDict({g: Normalizer(sizes[g]) for g in GROUPS})
         self.norm["acceleration"] = Normalizer(spec.OUTPUT_SIZE)
-        self.norm["hidden"] = Normalizer(max(self.net.hidden_size, 0))
+        self.norm["hidden"] = Normalizer(spec.HIDDEN_SIZE)
+        for name in self.targets:
+            self.norm[name] = Normalizer(spec.EXTRA_TARGETS[name])
         # Training noise std per degree of freedom: noise.std x the std of one step's
         # displacement change in the training data.
         self.register_buffer("noise_scale", torch.zeros(spec.OUTPUT_SIZE, dtype=torch.float64))
@@ -108,10 +117,11 @@ class SimulatorModule(L.LightningModule):
                 )
         self.norm["acceleration"].fit(*statistics["acceleration"])
         self.noise_scale.copy_(self.hparams.noise["std"] * statistics["velocity"][1] * graph.dt)
-        if self.net.hidden_size and "hidden" in statistics:
-            self.norm["hidden"].fit(*statistics["hidden"])
+        self.norm["hidden"].fit(*statistics["hidden"])
+        for name in self.targets:
+            self.norm[name].fit(*statistics[name])
 
-    def step_inputs(self, history: torch.Tensor, force: torch.Tensor) -> StepInputs:
+    def step_inputs(self, history: torch.Tensor, force: torch.Tensor | None) -> StepInputs:
         """``history (..., 3, N, D)`` (steps n-2, n-1, n) and loads ``(..., N, D)``."""
         g = self.graph
         lead = history.shape[:-3]
@@ -127,6 +137,9 @@ class SimulatorModule(L.LightningModule):
         def assemble(group: str) -> torch.Tensor:
             names = self.features[group]
             if names:
+                missing = [n for n in names if n not in named[group]]
+                if missing:
+                    raise ConfigError(f"model.features.{group} asks for {missing}, which these data do not record")
                 x = torch.cat([named[group][n] for n in names], -1)
             else:  # an empty group still has its batch and item axes
                 x = history.new_zeros(*lead, *([items[group]] if group in items else []), 0)
@@ -137,15 +150,32 @@ class SimulatorModule(L.LightningModule):
         )
 
     def initial_hidden(self, internal_force: torch.Tensor | None, batch: int) -> torch.Tensor:
+        """The hidden state before the first step: the scene's physical state (Eq. 7 on
+        beams, mesh-space edges on meshes), standardised; where the GRU's hidden state is
+        wider than that, the extra channels start at zero. Zeros for Baseline II."""
         size = self.net.hidden_size
-        if size and self.hparams.hidden_init == "internal_force" and internal_force is not None:
-            return self.norm["hidden"](self.graph.hidden_state(internal_force))
-        return torch.zeros(batch, self.graph.n_edges, size, device=self.device)
+        zeros = torch.zeros(batch, self.graph.n_edges, size, device=self.device)
+        if not size or self.hparams.hidden_init == "zero":
+            return zeros
+        physical = self.norm["hidden"](self.graph.physical_hidden(internal_force, torch.Size([batch])))
+        zeros[..., : physical.shape[-1]] = physical
+        return zeros
 
     def unroll(self, inputs: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Standardised accelerations ``(B, W, N, D)`` for teacher-forced inputs with a
-        time axis, and the hidden state after the last step."""
+        """Standardised outputs ``(B, W, N, D + extra targets)`` for teacher-forced
+        inputs with a time axis, and the hidden state after the last step."""
         return self.net.unroll(inputs, hidden)
+
+    def split_outputs(self, out: torch.Tensor) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """Standardised outputs -> physical accelerations and extra targets."""
+        spec_out = self.norm["acceleration"].mean.shape[0]
+        accel = self.norm["acceleration"].inverse(out[..., :spec_out])
+        extras, first = {}, spec_out
+        for name in self.targets:
+            size = self.norm[name].mean.shape[0]
+            extras[name] = self.norm[name].inverse(out[..., first : first + size])
+            first += size
+        return accel, extras
 
     # --- training ---------------------------------------------------------------------
 
@@ -153,38 +183,44 @@ class SimulatorModule(L.LightningModule):
         g = self.graph
         d = batch["displacement"]
         w = d.shape[1] - 3
-        correction = 0.0
+        following = d[:, 3 : w + 3]  # the recorded states the window steps reach
         if train and self.hparams.noise["std"] > 0:
-            d, correction = self._add_noise(d)
+            d, following = self._add_noise(d, following)
         history = torch.stack([d[:, 0:w], d[:, 1 : w + 1], d[:, 2 : w + 2]], dim=2)
-        target = acceleration(d[:, 1 : w + 1], d[:, 2 : w + 2], d[:, 3 : w + 3], g.dt) + correction
-        inputs = self.step_inputs(history, batch["external_force"])
+        target = acceleration(d[:, 1 : w + 1], d[:, 2 : w + 2], following, g.dt)
+        inputs = self.step_inputs(history, batch.get("external_force"))
         hidden = self.initial_hidden(batch.get("internal_force_start"), d.shape[0])
-        pred, hidden = self.unroll(inputs, hidden)
+        out, hidden = self.unroll(inputs, hidden)
+        n_acc = self.norm["acceleration"].mean.shape[0]
         free = ~g.fixed
-        losses = {"acc": ((pred - self.norm["acceleration"](target)) ** 2)[..., free].mean()}
+        losses = {"acc": ((out[..., :n_acc] - self.norm["acceleration"](target)) ** 2)[..., free].mean()}
         weights = self.hparams.loss
         total = weights["acc_weight"] * losses["acc"]
-        if weights["force_weight"] > 0:
-            target_force = self.norm["hidden"](g.hidden_state(batch["internal_force_end"]))
-            losses["force"] = ((hidden - target_force) ** 2).mean()
+        first = n_acc
+        for name in self.targets:
+            size = self.norm[name].mean.shape[0]
+            losses[name] = ((out[..., first : first + size] - self.norm[name](batch[name])) ** 2).mean()
+            total = total + weights[f"{name}_weight"] * losses[name]
+            first += size
+        if weights["force_weight"] > 0 and g.edge_forces:
+            target_force = self.norm["hidden"](g.physical_hidden(batch["internal_force_end"]))
+            losses["force"] = ((hidden[..., : target_force.shape[-1]] - target_force) ** 2).mean()
             total = total + weights["force_weight"] * losses["force"]
         losses["loss"] = total
         return losses
 
-    def _add_noise(self, d: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """MeshGraphNets' training noise for one-step windows: Gaussian noise on the
-        current displacement of free degrees of freedom, fresh every batch, with the
-        target corrected by (1 - gamma) of it, so the model learns to pull a noisy
-        state back towards the data."""
-        if d.shape[1] != 4:
-            raise ConfigError("model.noise.std > 0 is defined for one-step training (model.window=1)")
+    def _add_noise(self, d: torch.Tensor, following: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Training noise as in GNS / MeshGraphNets: Gaussian noise, fresh every batch, on
+        every state the model treats as current (steps s .. s+W-1 of the window, free
+        degrees of freedom), and each step's target moved by (1 - gamma) of its noise, so
+        the model learns to pull a noisy state back towards the data. For one-step
+        windows this is MeshGraphNets' scheme exactly."""
         g = self.graph
-        eps = torch.randn_like(d[:, 2]) * self.noise_scale.to(d.dtype) * (~g.fixed)
+        w = following.shape[1]
+        eps = torch.randn_like(d[:, 2 : w + 2]) * self.noise_scale.to(d.dtype) * (~g.fixed)
         noisy = d.clone()
-        noisy[:, 2] += eps
-        correction = (1.0 - self.hparams.noise["gamma"]) * eps / g.dt**2
-        return noisy, correction[:, None]
+        noisy[:, 2 : w + 2] += eps
+        return noisy, following + (1.0 - self.hparams.noise["gamma"]) * eps
 
     def training_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> torch.Tensor | None:
         losses = self.window_loss(batch, train=True)
@@ -256,7 +292,7 @@ class SimulatorModule(L.LightningModule):
     def on_validation_epoch_end(self) -> None:
         data = self.trainer.datamodule.trajectories("valid")
         steps = min(self.hparams.val_horizon, data.steps - 3)
-        pred = rollout(self, data, start=2, steps=steps)
+        pred, _ = rollout(self, data, start=2, steps=steps)
         self.log("val/rollout_rmse", rmse(pred, data.displacement[:, 3 : 3 + steps]))
 
     def configure_optimizers(self):

@@ -18,7 +18,7 @@ train:
   gradient_clip: 1.0
   lr_start: 1.0e-3
   lr_end: 1.0e-5
-  piers: {window: 20, batch_size: 1, message_passing: 5}
+  piers: {window: 20, batch_size: 1, message_passing: 5, noise_std: 0.1}
   baseline1: {batch_size: 1, message_passing: 15, noise_std: 0.1}
 eval:
   horizons: [50, 100, 150, 200, 250, 300, 350, 398]   # Table 6's; 398, not 400: 401 frames, rollouts start at 2

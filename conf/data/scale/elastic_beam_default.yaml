@@ -17,7 +17,7 @@ train:
   gradient_clip: 1.0
   lr_start: 1.0e-3
   lr_end: 1.0e-5
-  piers: {window: 50, batch_size: 32, message_passing: 1}
+  piers: {window: 50, batch_size: 32, message_passing: 1, noise_std: 0.0}
   baseline1: {batch_size: 64, message_passing: 10, noise_std: 0.1}
 eval:
   horizons: [100, 200, 300, 400, 500, 600, 700]

@@ -15,7 +15,7 @@ train:
   gradient_clip: 1.0
   lr_start: 1.0e-3
   lr_end: 1.0e-5
-  piers: {window: 10, batch_size: 4, message_passing: 1}
+  piers: {window: 10, batch_size: 4, message_passing: 1, noise_std: 0.0}
   baseline1: {batch_size: 8, message_passing: 2, noise_std: 0.1}
 eval:
   horizons: [10, 20, 40]

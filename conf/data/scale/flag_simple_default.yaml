@@ -15,7 +15,7 @@ train:
   gradient_clip: 1.0
   lr_start: 1.0e-3
   lr_end: 1.0e-5
-  piers: {window: 20, batch_size: 4, message_passing: 5}        # Table A3: 20-step windows, 5 steps
+  piers: {window: 20, batch_size: 4, message_passing: 5, noise_std: 0.1}        # Table A3: 20-step windows, 5 steps
   baseline1: {batch_size: 8, message_passing: 15, noise_std: 0.1}  # Table A3: 15 steps
 eval:
   horizons: [50, 100, 150, 200, 250, 300, 350, 398]   # Table 6's; 398, not 400: 401 frames, rollouts start at 2

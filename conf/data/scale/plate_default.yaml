@@ -15,7 +15,7 @@ train:
   gradient_clip: 1.0
   lr_start: 1.0e-4               # Sec. 4.3: 1e-4 -> 1e-6
   lr_end: 1.0e-6
-  piers: {window: 20, batch_size: 4, message_passing: 5}    # 20-step windows (Sec. 4.3); 5 of the paper's 20 steps
+  piers: {window: 20, batch_size: 4, message_passing: 5, noise_std: 0.1}    # 20-step windows (Sec. 4.3); 5 of the paper's 20 steps
   baseline1: {batch_size: 8, message_passing: 5, noise_std: 0.1}
 eval:
   horizons: [50, 100, 150, 200, 250, 300, 350]   # Table 5's

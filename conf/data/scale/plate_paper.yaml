@@ -15,7 +15,7 @@ train:                           # Sec. 4.3, Table A2
   gradient_clip: 1.0
   lr_start: 1.0e-4
   lr_end: 1.0e-6
-  piers: {window: 20, batch_size: 1, message_passing: 20}
+  piers: {window: 20, batch_size: 1, message_passing: 20, noise_std: 0.1}
   baseline1: {batch_size: 1, message_passing: 20, noise_std: 0.1}
 eval:
   horizons: [50, 100, 150, 200, 250, 300, 350]

@@ -15,7 +15,7 @@ train:
   gradient_clip: 1.0
   lr_start: 1.0e-4
   lr_end: 1.0e-6
-  piers: {window: 5, batch_size: 4, message_passing: 2}
+  piers: {window: 5, batch_size: 4, message_passing: 2, noise_std: 0.1}
   baseline1: {batch_size: 8, message_passing: 2, noise_std: 0.1}
 eval:
   horizons: [10, 20, 30]

@@ -1,0 +1,11 @@
+# @package _global_
+# Table 6: Piers and Baselines I-II on the cloth (our generated flag). With the real data:
+# python -m src.run experiment=table6 data=flag_simple data.source_dir=<FLAGSIMPLE folder>
+defaults:
+  - override /data: cloth
+hydra:
+  mode: MULTIRUN
+  sweeper:
+    params:
+      model: piers,baseline1
+      ablation: none,zero_hidden

@@ -1,0 +1,97 @@
+"""Graph representation of a triangle mesh (paper Fig. 8a, Sec. 4.3-4.4): every mesh
+edge as two directed edges; node features from the displacement history plus the
+node type one-hot (MeshGraphNets' 9 types); edge features in mesh space
+(u_ij, |u_ij|) and world space (x_ij, |x_ij|); the Piers hidden state starts from the
+mesh-space edge features, the edges' rest state (Tables A2-A3). Serves the plate,
+the cloth and FLAGSIMPLE alike.
+"""
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from src.graphs.history import KINEMATIC_FEATURES, kinematic_features
+
+NODE_TYPES = 9  # size of MeshGraphNets' node-type one-hot
+NODE_FEATURES = {**KINEMATIC_FEATURES, "node_type": NODE_TYPES, "external_force": 3}
+EDGE_FEATURES = {"mesh_edge": 3, "world_edge": 4, "prev_world_edge": 4}  # (u, |u|); (x, |x|) at n, n-1
+GLOBAL_FEATURES = {"gravity": 1, "dt": 1}
+HIDDEN_SIZE = 3  # (u_ij, |u_ij|)
+OUTPUT_SIZE = 3  # node accelerations (x, y, z)
+EXTRA_TARGETS = {"stress": 1}  # von Mises stress per node, where the data have it (the plate)
+
+
+def mesh_edges(cells: np.ndarray) -> np.ndarray:
+    """Unique undirected edges ``(U, 2)`` of triangles ``(C, 3)``, sorted."""
+    pairs = np.concatenate([cells[:, [0, 1]], cells[:, [1, 2]], cells[:, [2, 0]]])
+    return np.unique(np.sort(pairs, axis=1), axis=0)
+
+
+class MeshGraph:
+    """Fixed topology and rest geometry of one mesh."""
+
+    history = 3
+    edge_forces = False  # forces act inside triangles, not along edges: no force loss
+
+    def __init__(self, reference, mesh_pos, cells, node_type, boundary, dt: float, gravity: float) -> None:
+        edges = torch.as_tensor(mesh_edges(np.asarray(cells)), dtype=torch.long)
+        self.senders = torch.cat([edges[:, 0], edges[:, 1]])
+        self.receivers = torch.cat([edges[:, 1], edges[:, 0]])
+        self.reference = torch.as_tensor(reference, dtype=torch.float64)
+        self.fixed = torch.as_tensor(boundary, dtype=torch.bool)
+        self.node_type = torch.nn.functional.one_hot(torch.as_tensor(node_type, dtype=torch.long), NODE_TYPES)
+        u = torch.as_tensor(mesh_pos, dtype=torch.float64)
+        self.mesh_edge = self._with_norm(u[self.receivers] - u[self.senders])  # (2U, 3)
+        self.dt = float(dt)
+        self.gravity = float(gravity)
+
+    @property
+    def n_nodes(self) -> int:
+        return self.reference.shape[0]
+
+    @property
+    def n_edges(self) -> int:
+        return self.senders.shape[0]
+
+    def node_features(self, history: torch.Tensor, force: torch.Tensor | None) -> dict[str, torch.Tensor]:
+        out = kinematic_features(history, self.dt)
+        d = out["displacement"]
+        out["node_type"] = self.node_type.to(d.dtype).expand(*d.shape[:-1], NODE_TYPES)
+        if force is not None:
+            out["external_force"] = force
+        return out
+
+    def edge_features(self, history: torch.Tensor) -> dict[str, torch.Tensor]:
+        lead = history.shape[:-3]
+        return {
+            "mesh_edge": self.mesh_edge.to(history.dtype).expand(*lead, *self.mesh_edge.shape),
+            "world_edge": self._world(history[..., 2, :, :]),
+            "prev_world_edge": self._world(history[..., 1, :, :]),
+        }
+
+    def global_features(self, batch_shape: torch.Size, dtype: torch.dtype) -> dict[str, torch.Tensor]:
+        return {
+            "gravity": torch.full((*batch_shape, 1), self.gravity, dtype=dtype),
+            "dt": torch.full((*batch_shape, 1), self.dt, dtype=dtype),
+        }
+
+    def physical_hidden(self, internal_force: torch.Tensor | None, batch_shape: torch.Size | None = None):
+        """The mesh-space edge features, the same for every window (Tables A2-A3)."""
+        return self.mesh_edge.expand(*(batch_shape or ()), *self.mesh_edge.shape)
+
+    def _world(self, displacement: torch.Tensor) -> torch.Tensor:
+        pos = self.reference.to(displacement.dtype) + displacement
+        return self._with_norm(pos[..., self.receivers, :] - pos[..., self.senders, :])
+
+    @staticmethod
+    def _with_norm(vec: torch.Tensor) -> torch.Tensor:
+        return torch.cat([vec, torch.linalg.norm(vec, dim=-1, keepdim=True)], dim=-1)
+
+
+def from_split(data) -> MeshGraph:
+    """The graph of a mesh data set (a ``TrajectorySet``)."""
+    gravity = np.linalg.norm(np.atleast_1d(np.asarray(data.attrs.get("gravity", 0.0), dtype=float)))
+    return MeshGraph(
+        data["reference_position"], data["mesh_pos"], data["cells"], data["node_type"], data["boundary"],
+        data.attrs["dt"], float(gravity),
+    )

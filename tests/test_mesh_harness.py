@@ -1,0 +1,109 @@
+"""The harness on the mesh scenes (plate, cloth, FLAGSIMPLE) at the tiny scale: every
+model trains and rolls out, prescribed nodes stay put, the plate's stress is predicted
+and reported, and predictions do not depend on how the nodes are numbered."""
+from __future__ import annotations
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+import torch
+
+from src.data.datamodule import TrajectoryDataModule
+from src.graphs.mesh import MeshGraph
+from src.report import collect, write_tables
+from src.run import build_module, train_and_evaluate
+from tests.conftest import compose_config
+from tests.test_flag_simple import write_flag_set
+
+MODELS = {"Piers": ["model=piers"], "Baseline I": ["model=baseline1"], "Baseline II": ["model=piers",
+                                                                                      "ablation=zero_hidden"]}
+FLAG_SIZES = ["train.piers.window=2", "train.val_horizon=2", "eval.horizons=[1,3]", "eval.starts=[2]"]
+
+
+@pytest.fixture(scope="module")
+def flag_source(tmp_path_factory):
+    return write_flag_set(tmp_path_factory.mktemp("flag_simple"))
+
+
+@pytest.fixture(scope="module")
+def mesh_runs(tmp_path_factory, flag_source):
+    data = tmp_path_factory.mktemp("data")
+    root = tmp_path_factory.mktemp("runs")
+    runs = {}
+    scenes = {"plate": [], "cloth": [], "flag_simple": [f"data.source_dir={flag_source}", *FLAG_SIZES]}
+    for scene, extra in scenes.items():
+        for label, overrides in MODELS.items():
+            out = root / scene / label.replace(" ", "_")
+            cfg = compose_config("run", ["scale=tiny", f"data={scene}", f"paths.data_dir={data}",
+                                         f"paths.output_dir={out}", *overrides, *extra])
+            runs[scene, label] = (cfg, train_and_evaluate(cfg), out)
+    return root, runs
+
+
+def test_every_model_trains_and_rolls_out_on_every_mesh_scene(mesh_runs):
+    _, runs = mesh_runs
+    for (scene, label), (cfg, metrics, out) in runs.items():
+        saved = json.loads((out / "metrics.json").read_text())
+        assert saved["label"] == label and saved["scene"] == scene
+        assert set(saved["rollout_rmse"]) == {str(h) for h in cfg.eval.horizons}
+        assert np.isfinite(saved["one_step_rmse"])
+
+
+def test_prescribed_nodes_follow_their_recorded_positions(mesh_runs):
+    _, runs = mesh_runs
+    for (scene, _), (cfg, _, out) in runs.items():
+        with h5py.File(out / "rollouts.h5") as f:
+            pred, truth = f["prediction"][()], f["ground_truth"][()]
+        dm = TrajectoryDataModule(cfg.data, cfg.paths.data_dir, 1, 1, 1, ["test"])
+        dm.setup()
+        fixed = dm.graph.fixed.numpy()
+        assert fixed.any() and np.array_equal(pred[:, :, fixed], truth[:, :, fixed]), scene
+
+
+def test_plate_predicts_and_reports_von_mises_stress(mesh_runs, tmp_path):
+    root, runs = mesh_runs
+    cfg, metrics, out = runs["plate", "Piers"]
+    assert set(metrics["targets"]) == {"stress"}
+    with h5py.File(out / "rollouts.h5") as f:
+        assert f["stress_prediction"].shape == f["stress_ground_truth"].shape == f["prediction"].shape[:3] + (1,)
+    assert "stress" not in runs["cloth", "Piers"][1]["targets"]
+    df, _ = collect(root / "plate")
+    text = write_tables(df, [], tmp_path)[0].read_text()
+    assert "RMSE of the predicted stress (x 1e6 Pa)" in text and "| Baseline II" in text
+    assert "Baseline III" not in text
+
+
+def permuted_graph(graph_args, perm):
+    reference, mesh_pos, cells, node_type, boundary, dt, g = graph_args
+    inverse = np.argsort(perm)  # new index of every old node
+    return MeshGraph(reference[perm], mesh_pos[perm], inverse[cells], node_type[perm], boundary[perm], dt, g)
+
+
+@pytest.mark.parametrize("model", ["piers", "baseline1"])
+def test_predictions_do_not_depend_on_node_numbering(mesh_runs, model):
+    _, runs = mesh_runs
+    cfg = runs["plate", "Piers"][0]
+    cfg = compose_config("run", ["scale=tiny", "data=plate", f"model={model}", f"paths.data_dir={cfg.paths.data_dir}",
+                                 "paths.output_dir=/unused"])
+    dm = TrajectoryDataModule(cfg.data, cfg.paths.data_dir, 1, 1, 1, ["test"])
+    dm.setup()
+    torch.manual_seed(0)
+    module = build_module(cfg, dm)
+    module.attach(dm.graph, dm.statistics)
+    module.eval()
+    train = dm.sets["train"]
+    args = (train["reference_position"], train["mesh_pos"], train["cells"], train["node_type"], train["boundary"],
+            train.attrs["dt"], 9.806)
+    d = dm.trajectories("test").displacement[:, :3]
+    force = dm.trajectories("test").external_force[:, 2]
+    perm = np.random.default_rng(0).permutation(d.shape[2])
+    outputs = []
+    cases = ((MeshGraph(*args), d, force), (permuted_graph(args, perm), d[:, :, perm], force[:, perm]))
+    for graph, history, load in cases:
+        module.graph = graph
+        hidden = module.initial_hidden(None, d.shape[0])
+        with torch.no_grad():
+            outputs.append(module.net.step(module.step_inputs(history, load), hidden)[0])
+    torch.testing.assert_close(outputs[1], outputs[0][:, perm], rtol=1e-4, atol=1e-5)
