@@ -9,15 +9,15 @@ data:
     valid: {trajectories: 8}
     test: {trajectories: 8}
 train:
-  max_steps: 1000
+  max_steps: 600                # a few minutes per model on 2 cores (the paper: 800k / 340k)
   stride: 10
-  val_every: 250
+  val_every: 150
   val_horizon: 100
   gradient_clip: 1.0
   lr_start: 1.0e-3
   lr_end: 1.0e-5
   piers: {window: 20, batch_size: 4, message_passing: 5, noise_std: 0.1}           # Table A3: 20-step windows, 5 steps
-  baseline1: {batch_size: 8, message_passing: 15, noise_std: 0.1}  # Table A3: 15 steps
+  baseline1: {batch_size: 8, message_passing: 5, noise_std: 0.1}   # 5 of Table A3's 15 steps, for the CPU budget
 eval:
   horizons: [50, 100, 150, 200, 250, 300, 350, 398]   # Table 6's; 398, not 400: 401 frames, rollouts start at 2
   starts: [2]

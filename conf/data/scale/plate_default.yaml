@@ -8,9 +8,9 @@ data:
     valid: {trajectories: 4}
     test: {trajectories: 4}
 train:
-  max_steps: 1000
+  max_steps: 600                # a few minutes per model on 2 cores (the paper: 800k / 340k)
   stride: 10
-  val_every: 250
+  val_every: 150
   val_horizon: 100
   gradient_clip: 1.0
   lr_start: 1.0e-4               # Sec. 4.3: 1e-4 -> 1e-6
