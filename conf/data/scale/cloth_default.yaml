@@ -9,7 +9,7 @@ data:
     valid: {trajectories: 8}
     test: {trajectories: 8}
 train:
-  max_steps: 600                # a few minutes per model on 2 cores (the paper: 800k / 340k)
+  max_steps: 600                # a few minutes per model on 2 cores (the paper: 340k)
   stride: 10
   val_every: 150
   val_horizon: 100

@@ -8,7 +8,7 @@ data:
     valid: {trajectories: 4}
     test: {trajectories: 4}
 train:
-  max_steps: 600                # a few minutes per model on 2 cores (the paper: 800k / 340k)
+  max_steps: 600                # a few minutes per model on 2 cores (the paper: 800k)
   stride: 10
   val_every: 150
   val_horizon: 100
