@@ -102,7 +102,9 @@ class EpochSampler(Sampler[int]):
 
     An epoch is a fixed number of steps, so checkpoints at epoch ends fall at known
     steps, and a run resumed from one sees exactly the batches an uninterrupted run
-    would have seen (Lightning calls ``set_epoch`` before each epoch)."""
+    would have seen (Lightning calls ``set_epoch`` before each epoch). Under DDP each
+    process takes every world-th item of the same permutation (trainer/ddp.yaml turns
+    Lightning's own distributed sampler off), so one step sees world x batch windows."""
 
     def __init__(self, n_items: int, batch_size: int, batches: int, seed: int) -> None:
         self.n_items, self.count, self.seed, self.epoch = n_items, batch_size * batches, seed, 0
@@ -111,13 +113,23 @@ class EpochSampler(Sampler[int]):
         self.epoch = epoch
 
     def __len__(self) -> int:
-        return self.count
+        rank, world = _process_rank()
+        return len(range(rank, self.count, world))
 
     def __iter__(self):
         rng = torch.Generator().manual_seed(self.seed * 1_000_003 + self.epoch)
         repeats = -(-self.count // self.n_items)
         order = torch.cat([torch.randperm(self.n_items, generator=rng) for _ in range(repeats)])
-        return iter(order[: self.count].tolist())
+        rank, world = _process_rank()
+        return iter(order[: self.count][rank::world].tolist())
+
+
+def _process_rank() -> tuple[int, int]:
+    """(rank, world size) of this process in a DDP group; (0, 1) without one."""
+    dist = torch.distributed
+    if dist.is_available() and dist.is_initialized():
+        return dist.get_rank(), dist.get_world_size()
+    return 0, 1
 
 
 class TrajectoryDataModule(L.LightningDataModule):
