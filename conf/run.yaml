@@ -11,6 +11,9 @@ defaults:
   - logger: tensorboard
   - _self_
   - experiment: null
+  - sweeps: null                    # a study or a seeded table (conf/sweeps/), a multirun
+  - optional sweeps/scale: ${sweeps}_${scale}   # the swept values at this scale
+  - launcher: local                 # local, joblib (parallel on this machine) or slurm
   - override hydra/job_logging: stdout
 
 seed: 0
@@ -22,6 +25,13 @@ optimized_horizon: 100   # the rollout RMSE a sweeper minimises
 
 train:                   # merged with the scene's budget in data/scale/<scene>_<scale>.yaml
   nonfinite: stop        # a NaN/Inf loss or gradient: stop (naming step and batch) or skip the batch
+
+eval:                    # merged with the scene's horizons in data/scale/<scene>_<scale>.yaml
+  split: test            # the split rollouts are scored on (the beams also have `sine`, Sec. 5.2)
+
+sweep:                   # how the report aggregates a sweep's runs (set by conf/sweeps/*.yaml)
+  x: null                # the swept key on the plot's x axis; null: one row per setting
+  label: null
 
 paths:
   output_dir: ${hydra:runtime.output_dir}

@@ -1,6 +1,6 @@
-"""Evaluation on the test split: one-step and rollout RMSE at the report horizons,
-timings beside them, and the rollouts themselves saved so that every number in a
-table can be recomputed."""
+"""Evaluation on a held-out split (`eval.split`, the test split by default): one-step and
+rollout RMSE at the report horizons, timings beside them, and the rollouts themselves
+saved so that every number in a table can be recomputed."""
 
 from __future__ import annotations
 
@@ -65,7 +65,7 @@ def evaluate(
     diverged = divergence_step(pred, truth, threshold)
 
     solver_steps = max(starts) + horizon + 1
-    solver_seconds = scene_module(data_cfg.scene).solve_seconds(data_cfg, "test", solver_steps)
+    solver_seconds = scene_module(data_cfg.scene).solve_seconds(data_cfg, str(eval_cfg.split), solver_steps)
     n_test = test.displacement.shape[0]
 
     with atomic_path(rollout_file) as tmp, h5py.File(tmp, "w") as f:

@@ -105,6 +105,40 @@ def finished(out: Path, cfg: DictConfig, full_hash: str) -> dict[str, Any] | Non
     )
 
 
+def eval_split(cfg: DictConfig) -> str:
+    split = str(cfg.eval.split)
+    if split in ("train", "valid") or split not in cfg.data.splits:
+        held_out = [s for s in cfg.data.splits if s not in ("train", "valid")]
+        raise ConfigError(f"eval.split={split}: data={cfg.data.name} has the held-out splits {', '.join(held_out)}")
+    return split
+
+
+def swept_overrides(task: list[str], params: dict | None) -> list[str]:
+    """The command-line overrides of a multirun job that set a swept key, sorted."""
+    keys = set(params or {})
+    return sorted(o for o in task if o.split("=", 1)[0].lstrip("+~") in keys)
+
+
+def swept_dirname(task: list[str], params: dict | None) -> str:
+    """A study job's folder name: its swept values only (conf/sweeps/layout/study.yaml)."""
+    return ",".join(swept_overrides(task, params)).replace("/", "_") or "default"
+
+
+OmegaConf.register_new_resolver("swept", swept_dirname, replace=True)
+
+
+def sweep_settings(cfg: DictConfig) -> dict[str, Any] | None:
+    """Which sweep this run belongs to and its swept values, for the report's aggregation."""
+    if not HydraConfig.initialized():
+        return None
+    hydra_cfg = HydraConfig.get()
+    name = hydra_cfg.runtime.choices.get("sweeps")
+    if not name:
+        return None
+    values = dict(o.split("=", 1) for o in swept_overrides(hydra_cfg.overrides.task, hydra_cfg.sweeper.params))
+    return {"name": name, "values": values, "x": cfg.sweep.x, "label": cfg.sweep.label}
+
+
 def build_module(cfg: DictConfig, dm: TrajectoryDataModule, train_config: str = "") -> SimulatorModule:
     m = cfg.model
     return SimulatorModule(
@@ -125,7 +159,8 @@ def build_module(cfg: DictConfig, dm: TrajectoryDataModule, train_config: str = 
 def train_and_evaluate(cfg: DictConfig) -> dict[str, Any]:
     """Train (resuming from the run folder's last checkpoint if a killed run left one),
     evaluate and write metrics.json; a run already finished with this config is not
-    repeated, so an interrupted multirun re-runs only its unfinished jobs."""
+    repeated, so an interrupted multirun re-runs only its unfinished jobs. Under DDP,
+    rank 0 evaluates and writes; the other ranks return an empty dict."""
     check_combination(cfg)
     out = Path(cfg.paths.output_dir)
     full_hash = config_hash(cfg)
@@ -142,7 +177,7 @@ def train_and_evaluate(cfg: DictConfig) -> dict[str, Any]:
         int(cfg.model.window),
         int(cfg.train.stride),
         int(cfg.model.batch_size),
-        eval_splits=["test"],
+        eval_splits=[eval_split(cfg)],
         steps_per_epoch=cfg.train.val_every,
         seed=int(cfg.seed),
     )
@@ -165,13 +200,15 @@ def train_and_evaluate(cfg: DictConfig) -> dict[str, Any]:
         cfg.trainer, callbacks=callbacks, logger=loggers or False, plugins=[AtomicCheckpointIO()]
     )
     trainer.fit(module, datamodule=dm, ckpt_path=ckpt_path)
+    if trainer.global_rank != 0:  # under DDP the other processes only train
+        return {}
     train_seconds = module.train_seconds
 
     best = trainer.checkpoint_callback.best_model_path if trainer.checkpoint_callback else ""
     if best:
         module = SimulatorModule.load_from_checkpoint(best, map_location="cpu")
         module.attach(dm.graph)
-    results = evaluate(module, dm.trajectories("test"), cfg.eval, cfg.data, out / "rollouts.h5")
+    results = evaluate(module, dm.trajectories(cfg.eval.split), cfg.eval, cfg.data, out / "rollouts.h5")
     metrics = {
         "scene": str(cfg.data.name),
         "scale": str(cfg.scale.name),
@@ -179,6 +216,8 @@ def train_and_evaluate(cfg: DictConfig) -> dict[str, Any]:
         "ablation": str(cfg.ablation.name),
         "label": str(cfg.ablation.label or cfg.model.label),
         "seed": int(cfg.seed),
+        "split": str(cfg.eval.split),
+        "sweep": sweep_settings(cfg),
         **results,
         "train_seconds": train_seconds,
         "config_hash": full_hash,
@@ -219,6 +258,8 @@ def main(cfg: DictConfig) -> float | None:
             write_text(Path(cfg.paths.output_dir) / "skipped.txt", f"{exc}\n")
             return None
         raise
+    if not metrics:  # a DDP process other than rank 0
+        return None
     return metrics["rollout_rmse"].get(str(cfg.optimized_horizon))  # what a sweeper minimises
 
 

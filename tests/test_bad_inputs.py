@@ -120,7 +120,10 @@ def checkpoint_cases(runs, tmp_path):
         "junk checkpoint": ([f"ckpt_path={junk}"], "not a checkpoint of this harness"),
         "other scene": ([f"ckpt_path={runs['plastic']}"], "was trained with data='elastoplastic_beam'"),
         "other model": ([f"ckpt_path={runs['baseline1']}"], "was trained with model='baseline1'"),
-        "other features": ([f"ckpt_path={runs['piers']}", "data.inputs.piers.globals=[]"], "was trained with features="),
+        "other features": (
+            [f"ckpt_path={runs['piers']}", "data.inputs.piers.globals=[]"],
+            "was trained with features=",
+        ),
     }
 
 

@@ -88,3 +88,14 @@ def test_paper_scale_carries_the_paper_hyperparameters():
     assert plastic.train.max_steps == 350000
     baseline = compose_config("run", ["scale=paper", "model=baseline1", "paths.output_dir=/x"])
     assert baseline.model.net.message_passing == 10 and baseline.model.window == 1
+
+
+GROUPS = ("trainer", "launcher", "callbacks", "logger")
+OPTIONS = [(g, p.stem) for g in GROUPS for p in (ROOT / "conf" / g).glob("*.yaml")]
+
+
+@pytest.mark.parametrize("group, option", sorted(OPTIONS))
+def test_every_trainer_launcher_callback_and_logger_option_composes(group, option):
+    cfg = compose_config("run", [f"{group}={option}", "paths.output_dir=/x"], return_hydra_config=True)
+    assert cfg.hydra.runtime.choices[group] == option
+    OmegaConf.to_container(cfg.trainer, resolve=True, throw_on_missing=True)

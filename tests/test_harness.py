@@ -18,7 +18,7 @@ from src.evaluate import rollout_windows
 from src.kinematics import acceleration
 from src.models.module import SimulatorModule
 from src.provenance import ROOT
-from src.report import REFERENCE, collect, write_tables
+from src.reports.tables import REFERENCE, collect, write_tables
 from src.rollout import rollout
 from src.run import build_module, check_checkpoint, signature, train_and_evaluate
 from tests.conftest import compose_config

@@ -12,7 +12,7 @@ import torch
 
 from src.data.datamodule import TrajectoryDataModule
 from src.graphs.mesh import MeshGraph
-from src.report import collect, write_tables
+from src.reports.tables import collect, write_tables
 from src.run import build_module, train_and_evaluate
 from tests.conftest import compose_config
 from tests.test_flag_simple import write_flag_set

@@ -287,13 +287,14 @@ class SimulatorModule(L.LightningModule):
 
     def validation_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
         losses = self.window_loss(batch, train=False)
-        self.log("val/loss", losses["loss"], batch_size=batch["displacement"].shape[0])
+        # Under DDP every process validates on the whole split: sync_dist only averages equals.
+        self.log("val/loss", losses["loss"], batch_size=batch["displacement"].shape[0], sync_dist=True)
 
     def on_validation_epoch_end(self) -> None:
         data = self.trainer.datamodule.trajectories("valid")
         steps = min(self.hparams.val_horizon, data.steps - 3)
         pred, _ = rollout(self, data, start=2, steps=steps)
-        self.log("val/rollout_rmse", rmse(pred, data.displacement[:, 3 : 3 + steps]))
+        self.log("val/rollout_rmse", rmse(pred, data.displacement[:, 3 : 3 + steps]), sync_dist=True)
 
     def configure_optimizers(self):
         opt = self.hparams.optimizer

@@ -1,6 +1,4 @@
-"""Tables in the paper's shape from every ``metrics.json`` under results/runs/.
-
-    python -m src.report [--runs results/runs] [--out results]
+"""Tables in the paper's shape from the runs' ``metrics.json``.
 
 One table per scene and scale: rows Piers and Baselines I-III, columns the one-step
 and rollout RMSE at each horizon (mean over seeds, +- their spread when there are
@@ -11,19 +9,18 @@ step. Written as Markdown, CSV and LaTeX to results/<scene>/<table>[_<scale>].*.
 
 from __future__ import annotations
 
-import argparse
 import json
-import sys
 from pathlib import Path
 
 import pandas as pd
 
-from src import provenance
 from src.atomic import write_text
+from src.reports.index import provenance_notes
 
 ROWS = ["Piers", "Baseline I", "Baseline II", "Baseline III"]
 DISPLACEMENT = "displacement"
 REFERENCE = "Zero acceleration"  # d(n+1) = 2 d(n) - d(n-1): what a model must beat
+STUDIES = "sweeps"  # runs/<STUDIES>/<study>/...: the runs of a study, reported on their own
 
 
 def collect(runs: Path) -> tuple[pd.DataFrame, list[str]]:
@@ -58,6 +55,12 @@ def collect(runs: Path) -> tuple[pd.DataFrame, list[str]]:
         }
         report = m["config"]["data"]["report"]
         row.update(table=report["table"], title=report["title"], unit=float(report["unit"]), quantity=DISPLACEMENT)
+        # Study runs (python -m src.run sweeps=<study>) live under runs/sweeps/ and are
+        # aggregated by src/reports/studies.py, not mixed into the paper's tables.
+        sweep = m.get("sweep") or {}
+        study = sweep.get("name") if job.relative_to(runs).parts[0] == STUDIES else None
+        row.update(study=study, settings=sweep.get("values", {}), sweep_x=sweep.get("x"), run_dir=str(job))
+        row.update(sweep_label=sweep.get("label"), split=m.get("split", "test"))
         row.update({int(h): v for h, v in m["rollout_rmse"].items()})
         records.append(row)
         for name, errors in m.get("targets", {}).items():  # extra node targets, e.g. the plate's stress
@@ -130,8 +133,9 @@ def format_table(summary: pd.DataFrame, horizons: list[int]) -> pd.DataFrame:
 
 
 def write_tables(df: pd.DataFrame, incomplete: list[str], out: Path) -> list[Path]:
+    """The paper's tables from every run outside a study, one per scene and scale."""
     written = []
-    for (scene, scale), runs in df.groupby(["scene", "scale"]):
+    for (scene, scale), runs in df[df["study"].isna()].groupby(["scene", "scale"]):
         main = runs[runs["quantity"] == DISPLACEMENT]
         models = main[main["label"] != REFERENCE]
         first = main.iloc[0]
@@ -156,18 +160,10 @@ def write_tables(df: pd.DataFrame, incomplete: list[str], out: Path) -> list[Pat
                 "",
                 _write_quantity(extra, base.with_name(f"{stem}_{quantity}"), with_times=False).to_markdown(),
             ]
-        note += [
-            "",
-            f"- command: `python -m src.run experiment={first['table']} scale={scale}` then `python -m src.report`",
-            f"- runs: {len(models)}; commits: {', '.join(sorted(set(models['commit'])))}",
-            f"- machine: {'; '.join(sorted(set(models['machine'])))}",
-            f"- run dates: {min(models['date'])} to {max(models['date'])}; total training time "
-            f"{models['train_seconds'].sum() / 60:.1f} min",
-            f"- report written {provenance.now()} at commit {provenance.git_commit()}",
-        ]
-        skipped = [p for p in incomplete if f"/{scene}/{scale}/" in p]
-        if skipped:
-            note.append(f"- incomplete runs left out: {', '.join(skipped)}")
+        seeds = "sweeps=seeds " if models["seed"].nunique() > 1 else ""
+        command = f"`python -m src.run {seeds}experiment={first['table']} scale={scale}` then `python -m src.report`"
+        left_out = [p for p in incomplete if f"/{scene}/{scale}/" in p and f"/{STUDIES}/" not in p]
+        note += ["", *provenance_notes(command, models, left_out)]
         write_text(base.with_suffix(".md"), "\n".join(note) + "\n")
         written.append(base.with_suffix(".md"))
     return written
@@ -188,23 +184,3 @@ def _write_quantity(runs: pd.DataFrame, base: Path, with_times: bool) -> pd.Data
 
 def _unit(value: float) -> str:
     return f"{value:.0e}".replace("e-0", "e-").replace("e+0", "e")
-
-
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m src.report", description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=Path, default=provenance.ROOT / "results" / "runs")
-    parser.add_argument("--out", type=Path, default=provenance.ROOT / "results")
-    args = parser.parse_args(argv)
-    df, incomplete = collect(args.runs)
-    if df.empty:
-        print(f"error: no completed runs (metrics.json) under {args.runs}", file=sys.stderr)
-        sys.exit(2)
-    for path in write_tables(df, incomplete, args.out):
-        print(f"wrote {path}")
-        print(path.read_text())
-    for job in incomplete:
-        print(f"incomplete (no metrics.json): {job}")
-
-
-if __name__ == "__main__":
-    main()

@@ -1,0 +1,6 @@
+# @package _global_
+# Fig. 12b's steps.
+hydra:
+  sweeper:
+    params:
+      train.piers.message_passing: 10,15,20,25,30

@@ -1,0 +1,1 @@
+"""Reporting: the paper's tables, the studies, the figures and the results index."""

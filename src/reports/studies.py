@@ -1,0 +1,132 @@
+"""Each study (``python -m src.run sweeps=<study>``, runs under results/runs/sweeps/) as
+one table and one plot: every setting's one-step and rollout RMSE at the report
+horizons (mean over seeds) and what it cost, beside the zero-acceleration reference on
+the same test windows. Written to results/studies/<study>/<scene>_<scale>.{md,csv,png}.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from src.atomic import write_text
+from src.reports.index import provenance_notes
+from src.reports.plotting import plt, save_png
+from src.reports.tables import DISPLACEMENT, REFERENCE, ROWS, horizon_columns
+
+SHOWN_HORIZONS = 3  # horizons drawn against the swept value: the first, middle and last
+
+
+def swept_key(row: pd.Series) -> str | None:
+    """The study's x-axis key, if it has one (pandas turns a missing one into NaN)."""
+    x = row["sweep_x"]
+    return str(x) if isinstance(x, str) and x else None
+
+
+def setting(row: pd.Series) -> str:
+    """A run's place in its study: the swept value on the x axis, or the model and any
+    other swept values."""
+    values = {k: v for k, v in row["settings"].items() if k not in ("seed", "model", "ablation")}
+    x = swept_key(row)
+    if x:
+        return str(values.get(x, "default"))
+    return ", ".join([row["label"], *(f"{k}={v}" for k, v in sorted(values.items()))])
+
+
+def summarise_study(runs: pd.DataFrame) -> pd.DataFrame:
+    """One row per setting (mean over seeds; a horizon some seed diverged before is
+    empty), then the reference row."""
+    horizons = horizon_columns(runs)
+    models = runs[runs["label"] != REFERENCE].assign(setting=lambda d: d.apply(setting, axis=1))
+    grouped = models.groupby("setting", sort=False)
+    table = grouped[["one_step_rmse", *horizons]].mean()
+    for h in horizons:
+        table[h] = table[h].where(grouped[h].count() == grouped.size())
+    table["diverged_at"] = grouped["diverged_at"].min()
+    table["train_seconds"] = grouped["train_seconds"].mean()
+    table["rollout_seconds_per_step"] = grouped["rollout_seconds_per_step"].mean()
+    table["seeds"] = grouped.size()
+    x = swept_key(runs.iloc[0])
+    numeric = pd.to_numeric(pd.Series(table.index), errors="coerce")
+    if x and numeric.notna().all():
+        table = table.iloc[numeric.argsort().to_numpy()]
+    elif not x:  # one row per model: the tables' order
+        rank = {label: i for i, label in enumerate(ROWS)}
+        table = table.iloc[np.argsort([rank.get(s.split(",")[0], len(rank)) for s in table.index], kind="stable")]
+    reference = runs[runs["label"] == REFERENCE].iloc[:1]
+    if not reference.empty:
+        ref = reference[["one_step_rmse", *horizons]].set_axis([REFERENCE])
+        table = pd.concat([table, ref])
+    table.index.name = runs["sweep_label"].iloc[0] or "setting"
+    return table
+
+
+def plot_study(table: pd.DataFrame, horizons: list[int], x: str | None, title: str, path: Path) -> Path:
+    """Rollout RMSE against the horizon for every setting; with a numeric swept value,
+    also RMSE against that value at a few horizons."""
+    settings = table.drop(index=REFERENCE, errors="ignore")
+    numeric = pd.to_numeric(pd.Series(settings.index), errors="coerce")
+    against_x = bool(x) and numeric.notna().all() and len(settings) > 1
+    fig, axes = plt.subplots(1, 2 if against_x else 1, figsize=(11 if against_x else 6, 4), squeeze=False)
+    ax = axes[0, 0]
+    for name, row in table.iterrows():
+        style = {"color": "k", "linestyle": "--"} if name == REFERENCE else {"marker": "o"}
+        diverged = row.get("diverged_at")
+        label = str(name) + (f" (diverged at step {int(diverged)})" if pd.notna(diverged) else "")
+        ax.plot(horizons, [row[h] for h in horizons], label=label, **style)
+    ax.set(xlabel="rollout horizon N (steps)", ylabel="rollout RMSE, Eq. 13 (m)", yscale="log", title=title)
+    ax.legend(title=table.index.name)
+    if against_x:
+        ax = axes[0, 1]
+        picks = sorted({horizons[0], horizons[len(horizons) // 2], horizons[-1]})[:SHOWN_HORIZONS]
+        for h in picks:
+            ax.plot(numeric, settings[h].to_numpy(), marker="o", label=f"N = {h}")
+        ax.set(xlabel=table.index.name, ylabel="rollout RMSE (m)", yscale="log", title="error against the swept value")
+        ax.legend()
+    return save_png(fig, path)
+
+
+def write_studies(df: pd.DataFrame, incomplete: list[str], out: Path) -> list[Path]:
+    written = []
+    studies = df[df["study"].notna() & (df["quantity"] == DISPLACEMENT)]
+    for (study, scene, scale), runs in studies.groupby(["study", "scene", "scale"]):
+        base = out / "studies" / str(study) / f"{scene}_{scale}"
+        horizons = horizon_columns(runs)
+        table = summarise_study(runs)
+        write_text(base.with_suffix(".csv"), table.to_csv())
+        models = runs[runs["label"] != REFERENCE]
+        split = models["split"].iloc[0]
+        shown = table.copy()
+        for col in ["one_step_rmse", *horizons]:
+            shown[col] = shown[col].map(lambda v: "diverged" if pd.isna(v) else f"{v:.3e}")
+        shown = shown.rename(columns={"one_step_rmse": "1-step", **{h: f"{h}-step" for h in horizons}})
+        shown["train_seconds"] = shown["train_seconds"].map(lambda v: "-" if pd.isna(v) else f"{v:.0f}")
+        shown["rollout_seconds_per_step"] = shown["rollout_seconds_per_step"].map(
+            lambda v: "-" if pd.isna(v) else f"{v * 1e3:.3f}"
+        )
+        shown = shown.rename(columns={"train_seconds": "train (s)", "rollout_seconds_per_step": "rollout (ms/step)"})
+        shown["seeds"] = shown["seeds"].map(lambda v: "-" if pd.isna(v) else str(int(v)))
+        shown = shown.drop(columns=["diverged_at"]).fillna("-")
+        title = f"{study}: {scene}, {split} split"
+        png = plot_study(table, horizons, swept_key(runs.iloc[0]), title, base.with_suffix(".png"))
+        lines = [
+            f"# Study `{study}`: {scene}, {scale} scale, rollouts on the `{split}` split",
+            "",
+            "RMSE of displacements (Eq. 13, m), mean over seeds; `diverged` where some seed's rollout left "
+            f"the divergence bound before that horizon. {REFERENCE}: a(n) = 0 on the same windows.",
+            "",
+            shown.to_markdown(disable_numparse=True),
+            "",
+            f"![{study}]({png.name})",
+            "",
+            *provenance_notes(
+                f"`python -m src.run sweeps={study} data={scene} scale={scale}` then `python -m src.report`",
+                models,
+                [p for p in incomplete if f"/{study}/{scene}/{scale}/" in p],
+            ),
+        ]
+        write_text(base.with_suffix(".md"), "\n".join(lines) + "\n")
+        written += [base.with_suffix(".md"), png]
+    return written

@@ -1,0 +1,75 @@
+"""Vibration-pattern errors beside the RMSE tables (paper Sec. 5.3 judges frequency,
+amplitude and phase by eye): per model, the errors of ``src.metrics.vibration_errors``
+over its saved test rollouts, mean over seeds, written to
+results/<scene>/vibration[_<scale>].{md,csv} next to the scene's table."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import h5py
+import pandas as pd
+
+from src.atomic import write_text
+from src.metrics import vibration_errors, vibration_keys
+from src.reports.index import provenance_notes
+from src.reports.tables import DISPLACEMENT, REFERENCE, ROWS
+
+# Shown as percentages, except the phase (degrees).
+HEADINGS = {"frequency": "frequency (%)", "amplitude": "RMS amplitude (%)", "phase": "phase (deg)"}
+
+
+def run_errors(run_dir: str, active: float, bands: int) -> dict[str, float]:
+    dt = float(json.loads((Path(run_dir) / "metrics.json").read_text())["config"]["data"]["dt"])
+    with h5py.File(Path(run_dir) / "rollouts.h5", "r") as f:
+        return vibration_errors(f["prediction"][()], f["ground_truth"][()], dt, active, bands)
+
+
+def write_vibration(df: pd.DataFrame, out: Path, active: float, bands: int) -> list[Path]:
+    written = []
+    tables = df[df["study"].isna() & (df["quantity"] == DISPLACEMENT) & (df["label"] != REFERENCE)]
+    for (scene, scale), runs in tables.groupby(["scene", "scale"]):
+        rows = [{"label": r["label"], "diverged_at": r["diverged_at"], **run_errors(r["run_dir"], active, bands)}
+                for _, r in runs.iterrows()]
+        frame = pd.DataFrame(rows)
+        grouped = frame.groupby("label")
+        summary = grouped[vibration_keys(bands)].mean()
+        summary["diverged_at"] = grouped["diverged_at"].min()
+        summary = summary.loc[[r for r in ROWS if r in summary.index]]
+        base = out / str(scene) / ("vibration" if scale == "default" else f"vibration_{scale}")
+        write_text(base.with_suffix(".csv"), summary.to_csv(index_label="model"))
+        shown = pd.DataFrame(index=summary.index)
+        for key in vibration_keys(bands):
+            heading = HEADINGS.get(key, f"PSD {key.removeprefix('psd_')} band (%)")
+            factor = math.degrees(1.0) if key == "phase" else 100.0
+            shown[heading] = [
+                f"diverged at step {int(d)}" if pd.notna(d) else f"{v * factor:.1f}"
+                for v, d in zip(summary[key], summary["diverged_at"])
+            ]
+        shown.index.name = "Model"
+        horizon = _horizon(runs["run_dir"].iloc[0])
+        text = [
+            f"# Vibration-pattern errors: {scene} ({scale} scale)",
+            "",
+            f"Over the {horizon}-step test rollouts of the table's runs (mean over seeds), per node and degree "
+            f"of freedom moving with at least {active:g} x the largest RMS of its rollout: relative error of the "
+            "dominant frequency and of the RMS amplitude, phase lag at the true dominant frequency (cross-spectrum), "
+            f"and relative error of the spectral power in {bands} equal bands up to the Nyquist frequency.",
+            "",
+            shown.to_markdown(),
+            "",
+            *provenance_notes(
+                f"`python -m src.run experiment={runs['table'].iloc[0]} scale={scale}` then `python -m src.report`",
+                runs,
+            ),
+        ]
+        write_text(base.with_suffix(".md"), "\n".join(text) + "\n")
+        written.append(base.with_suffix(".md"))
+    return written
+
+
+def _horizon(run_dir: str) -> int:
+    with h5py.File(Path(run_dir) / "rollouts.h5", "r") as f:
+        return int(f["prediction"].shape[1])

@@ -1,0 +1,140 @@
+"""How long each model stays stable on stress cases it never saw, beside the solver.
+
+    python -m src.stability data=plate [scale=default]
+
+For every finished table run of the scene and scale (its best checkpoint), and every case
+of conf/stability/<scene>.yaml (loads 3 x and 10 x, a stiffer material, no damping): the
+test split regenerated with that change and long enough for ``horizon_factor`` x the
+longest report horizon, a rollout from step 2, and the step at which it diverges (NaN,
+Inf, or off by more than ``eval.divergence_factor`` x the largest true displacement).
+The reference solver's row gives the substep it chose for the case, or why it refused.
+Written to results/<scene>/stability[_<scale>].{md,csv}.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import logging
+from pathlib import Path
+from typing import Any
+
+import hydra
+import pandas as pd
+import torch
+from omegaconf import DictConfig, OmegaConf, open_dict
+
+from src import provenance
+from src.atomic import write_text
+from src.cli import user_errors
+from src.data.datamodule import Trajectories
+from src.data.store import load_split
+from src.errors import ConfigError, SolverError
+from src.graphs import graph_from_split, graph_module
+from src.metrics import divergence_step
+from src.models.module import SimulatorModule
+from src.reports.index import provenance_notes
+from src.reports.tables import ROWS
+from src.rollout import rollout
+
+log = logging.getLogger(__name__)
+SOLVER = "Reference solver"
+
+
+def stressed(data: DictConfig, case: DictConfig, name: str, steps: int) -> DictConfig:
+    """``data`` with a stress case's keys scaled or set, and ``steps`` states."""
+    out = copy.deepcopy(data)
+    with open_dict(out):
+        for key, factor in (case.get("scale") or {}).items():
+            value = _existing(out, key, name)
+            scaled = [float(v) * float(factor) for v in value] if OmegaConf.is_list(value) else float(value) * factor
+            OmegaConf.update(out, key, scaled)
+        for key, value in (case.get("set") or {}).items():
+            _existing(out, key, name)
+            OmegaConf.update(out, key, value)
+        out.steps = steps
+    return out
+
+
+def _existing(cfg: DictConfig, key: str, case: str) -> Any:
+    value = OmegaConf.select(cfg, key, default=None)
+    if value is None:
+        raise ConfigError(f"cases.{case}: data={cfg.name} has no key {key}")
+    return value
+
+
+def table_runs(cfg: DictConfig) -> list[dict[str, Any]]:
+    folder = Path(cfg.paths.results_dir) / "runs" / str(cfg.data.name) / str(cfg.scale.name)
+    runs = [json.loads(p.read_text()) | {"dir": p.parent} for p in sorted(folder.glob("*/seed*/metrics.json"))]
+    runs = [r for r in runs if r.get("best_checkpoint")]
+    if not runs:
+        raise ConfigError(f"no finished runs under {folder}: run `python -m src.run experiment=...` first")
+    return runs
+
+
+def solver_cell(data_set) -> str:
+    substeps = int(data_set.attrs["substeps"])
+    step = float(data_set.attrs["dt"]) / substeps
+    return f"substep {step:.3g} s ({substeps} per data step), finite"
+
+
+def run_case(cfg: DictConfig, name: str, case: DictConfig, models: dict[str, SimulatorModule]) -> dict[str, str]:
+    horizon = int(cfg.horizon_factor) * max(int(h) for h in cfg.eval.horizons)
+    data_cfg = stressed(cfg.data, case, name, horizon + 3)
+    try:
+        data_set = load_split(data_cfg, str(cfg.split), cfg.paths.data_dir)
+    except SolverError as exc:
+        return {SOLVER: f"refused: {exc}"} | {label: "- (no ground truth)" for label in models}
+    targets = tuple(graph_module(data_cfg.scene).EXTRA_TARGETS)
+    data = Trajectories.from_split(data_set, tuple(t for t in targets if t in data_set.arrays))
+    graph = graph_from_split(str(data_cfg.scene), data_set)
+    truth = data.displacement[:, 3 : 3 + horizon]
+    threshold = float(cfg.eval.divergence_factor) * float(truth.abs().max())
+    cells = {SOLVER: solver_cell(data_set)}
+    for label, module in models.items():
+        module.attach(graph)
+        with torch.no_grad():
+            pred, _ = rollout(module, data, start=2, steps=horizon)
+        step = divergence_step(pred, truth, threshold)
+        cells[label] = f"stable for {horizon} steps" if step is None else f"diverged at step {step}"
+        log.info(f"{name}: {label}: {cells[label]}")
+    return cells
+
+
+@hydra.main(version_base="1.3", config_path=str(provenance.ROOT / "conf"), config_name="stability")
+@user_errors
+def main(cfg: DictConfig) -> None:
+    runs = table_runs(cfg)
+    models = {}
+    for run in sorted(runs, key=lambda r: (ROWS.index(r["label"]) if r["label"] in ROWS else len(ROWS), r["seed"])):
+        label = run["label"] if run["seed"] == 0 else f"{run['label']} (seed {run['seed']})"
+        models[label] = SimulatorModule.load_from_checkpoint(run["dir"] / "checkpoints" / run["best_checkpoint"],
+                                                             map_location="cpu").eval()
+    table = pd.DataFrame({name: run_case(cfg, name, case, models) for name, case in cfg.cases.items()})
+    table.index.name = "Model"
+    scale = str(cfg.scale.name)
+    stem = "stability" if scale == "default" else f"stability_{scale}"
+    base = Path(cfg.paths.results_dir) / str(cfg.data.name) / stem
+    write_text(base.with_suffix(".csv"), table.to_csv())
+    horizon = int(cfg.horizon_factor) * max(int(h) for h in cfg.eval.horizons)
+    changes = "; ".join(f"{n}: {OmegaConf.to_container(c)}" for n, c in cfg.cases.items())
+    lines = [
+        f"# Stability under stress cases: {cfg.data.name} ({scale} scale)",
+        "",
+        f"Rollouts of {horizon} steps ({cfg.horizon_factor} x the longest table horizon) from step 2 of every "
+        f"`{cfg.split}` trajectory, regenerated with each change ({changes}). A rollout diverges at the first "
+        f"step with NaN, Inf or an error above {cfg.eval.divergence_factor:g} x the largest true displacement. "
+        f"{SOLVER}: the substep its stability analysis chose for the case (the data are checked finite), or why "
+        "it refused the case.",
+        "",
+        table.to_markdown(),
+        "",
+        *provenance_notes(f"`python -m src.stability data={cfg.data.name} scale={scale}`", pd.DataFrame(runs)),
+        f"- stress cases rolled out on: {provenance.machine()}",
+    ]
+    write_text(base.with_suffix(".md"), "\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()

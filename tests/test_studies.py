@@ -1,0 +1,162 @@
+"""Studies, launchers and figures at the tiny scale: every sweep composes at every scale
+as a multirun; each runs, and its results aggregate into a table and a plot; command-line
+values win over a sweep's own; the report draws every figure from the saved runs."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+from hydra.types import RunMode
+
+from src.provenance import ROOT
+from tests.conftest import compose_config
+
+SWEEPS = sorted(p.stem for p in (ROOT / "conf" / "sweeps").glob("*.yaml"))
+STUDIES = {  # study -> (scene, number of settings at the tiny scale)
+    "window_length": ("elastic_beam", 2),
+    "message_passing": ("plate", 2),
+    "global_attributes": ("elastic_beam", 2),
+    "sine_generalization": ("elastic_beam", 4),  # Baseline I with a Piers ablation is skipped
+}
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def run(*args: str, cwd=ROOT) -> subprocess.CompletedProcess:
+    result = subprocess.run([sys.executable, *args], cwd=cwd, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return result
+
+
+@pytest.fixture(scope="module")
+def studies(tmp_path_factory):
+    """Every study and a two-seed table run at the tiny scale, then the report."""
+    root, data = tmp_path_factory.mktemp("studies"), tmp_path_factory.mktemp("data")
+    common = ["scale=tiny", f"paths.results_dir={root}", f"paths.data_dir={data}"]
+    for study in STUDIES:
+        run("-m", "src.run", f"sweeps={study}", *common)
+    run("-m", "src.run", "sweeps=seeds", "model=baseline1", *common)
+    report = run("-m", "src.report", "--runs", str(root / "runs"), "--out", str(root / "out"))
+    return root, data, report.stdout
+
+
+@pytest.mark.parametrize("scale", ["tiny", "default", "paper"])
+@pytest.mark.parametrize("sweep", SWEEPS)
+def test_every_sweep_composes_as_a_multirun_of_keys_that_exist(sweep, scale):
+    cfg = compose_config("run", [f"sweeps={sweep}", f"scale={scale}"], return_hydra_config=True)
+    assert cfg.hydra.mode == RunMode.MULTIRUN
+    params = cfg.hydra.sweeper.params
+    assert params, f"sweeps={sweep} at scale={scale} sweeps nothing"
+    for key in params:
+        assert key in ("model", "ablation", "seed") or key.split(".")[0] in cfg, key
+    if sweep in STUDIES:
+        assert cfg.data.name == STUDIES[sweep][0]
+
+
+def test_study_values_depend_on_the_scale():
+    values = {
+        scale: compose_config("run", ["sweeps=window_length", f"scale={scale}"], return_hydra_config=True)
+        .hydra.sweeper.params["train.piers.window"]
+        for scale in ("default", "paper")
+    }
+    assert values["paper"] == "100,250,500,1000,1500" and values["default"] != values["paper"]
+
+
+@pytest.mark.parametrize("study", STUDIES)
+def test_each_study_runs_and_aggregates_into_a_table_and_a_plot(studies, study):
+    root, _, _ = studies
+    scene, settings = STUDIES[study]
+    base = root / "out" / "studies" / study / f"{scene}_tiny"
+    table = pd.read_csv(base.with_suffix(".csv"), index_col=0)
+    assert len(table) == settings + 1  # and the zero-acceleration reference
+    assert table.index[-1] == "Zero acceleration" and table["one_step_rmse"].notna().all()
+    assert (table["seeds"].dropna() == 1).all()
+    assert base.with_suffix(".png").read_bytes().startswith(PNG)
+    text = base.with_suffix(".md").read_text()
+    assert f"python -m src.run sweeps={study} data={scene} scale=tiny" in text and "- machine:" in text
+    runs = list((root / "runs" / "sweeps" / study / scene / "tiny").glob("*/metrics.json"))
+    assert len(runs) == settings
+    for path in runs:  # folders are named by the swept values alone
+        metrics = json.loads(path.read_text())
+        assert metrics["sweep"]["name"] == study
+        assert path.parent.name == ",".join(f"{k}={v}" for k, v in sorted(metrics["sweep"]["values"].items()))
+
+
+def test_sine_study_scores_the_unseen_sine_loads(studies):
+    root, _, _ = studies
+    for path in (root / "runs" / "sweeps" / "sine_generalization").rglob("metrics.json"):
+        assert json.loads(path.read_text())["split"] == "sine"
+
+
+def test_studies_stay_out_of_the_papers_tables(studies):
+    root, _, _ = studies
+    table = (root / "out" / "elastic_beam" / "table2_tiny.md").read_text()
+    assert "| Baseline I " in table and "| Piers " not in table  # only the seeds run is a table run
+    assert "± " in table and "sweeps=seeds" in table  # two seeds: mean +- spread
+
+
+def test_report_draws_every_figure_and_indexes_it(studies):
+    root, _, stdout = studies
+    out = root / "out"
+    figures = [out / "elastic_beam" / f"{name}_tiny.png" for name in ("learning_curves", "snapshots", "time_histories")]
+    for study, (scene, _) in STUDIES.items():
+        figures += [out / "studies" / study / f"{name}_{scene}_tiny.png" for name in ("snapshots", "time_histories")]
+    for path in figures:
+        assert path.read_bytes().startswith(PNG) and path.stat().st_size > 10_000, path
+    animations = [out / "elastic_beam" / "animation_tiny.gif"]
+    animations.append(out / "studies" / "message_passing" / "animation_plate_tiny.gif")
+    for path in animations:
+        assert path.read_bytes().startswith(b"GIF89a") and path.stat().st_size > 10_000, path
+    vibration = (out / "elastic_beam" / "vibration_tiny.md").read_text()
+    assert "| Baseline I " in vibration and "phase (deg)" in vibration
+    index = (out / "README.md").read_text()
+    for path in [*figures, *animations]:
+        assert str(path.relative_to(out)) in index
+    assert "studies/window_length/elastic_beam_tiny.md" in index and "elastic_beam/vibration_tiny.md" in index
+
+
+def test_a_command_line_value_wins_over_the_sweeps_own(studies, tmp_path):
+    _, data, _ = studies
+    run("-m", "src.run", "sweeps=window_length", "train.piers.window=7", "scale=tiny",
+        f"paths.results_dir={tmp_path}", f"paths.data_dir={data}")
+    runs = list((tmp_path / "runs" / "sweeps" / "window_length").rglob("metrics.json"))
+    assert [p.parent.name for p in runs] == ["train.piers.window=7"]
+
+
+def test_unknown_eval_split_is_refused_naming_the_key(studies, tmp_path):
+    _, data, _ = studies
+    result = subprocess.run(
+        [sys.executable, "-m", "src.run", "data=plate", "eval.split=sine", "scale=tiny",
+         f"paths.results_dir={tmp_path}", f"paths.data_dir={data}"],
+        cwd=ROOT, capture_output=True, text=True, timeout=300,
+    )
+    assert result.returncode == 2
+    assert "eval.split=sine: data=plate has the held-out splits test" in result.stderr.strip().splitlines()[-1]
+
+
+def test_stability_rolls_every_table_model_out_on_every_stress_case(studies):
+    root, data, _ = studies
+    run("-m", "src.stability", "data=elastic_beam", "scale=tiny", f"paths.results_dir={root}",
+        f"paths.data_dir={data}")
+    table = pd.read_csv(root / "elastic_beam" / "stability_tiny.csv", index_col=0)
+    assert list(table.index) == ["Reference solver", "Baseline I", "Baseline I (seed 1)"]
+    assert list(table.columns) == ["loads_3x", "loads_10x", "stiffer_material", "undamped"]
+    assert table.loc["Reference solver"].str.match(r"substep \S+ s \(\d+ per data step\), finite").all()
+    assert table.loc["Reference solver", "stiffer_material"] != table.loc["Reference solver", "loads_3x"]
+    assert table.drop(index="Reference solver").stack().str.match(r"(stable for 80 steps|diverged at step \d+)$").all()
+
+
+def test_a_stress_case_scales_lists_and_scalars_and_names_an_unknown_key():
+    from src.errors import ConfigError
+    from src.stability import stressed
+
+    data = compose_config("generate", ["data=plate", "scale=tiny"]).data
+    case = compose_config("stability", ["data=plate", "scale=tiny"]).cases
+    louder = stressed(data, case.loads_10x, "loads_10x", 90)
+    assert list(louder.loads.white_noise.force_std) == pytest.approx([0.03, 30.0]) and louder.steps == 90
+    assert stressed(data, case.stiffer_material, "s", 90).material.youngs_modulus == pytest.approx(2.1e10)
+    with pytest.raises(ConfigError, match="cases.bad: data=plate has no key material.stiffness"):
+        stressed(data, {"scale": {"material.stiffness": 2.0}}, "bad", 90)
