@@ -2,12 +2,14 @@
 
     python -m src.bench generate [data=elastic_beam] [scale=paper] [other overrides]
     python -m src.bench train [--iterations 20] [model=piers] [data=elastic_beam] [scale=default]
+    python -m src.bench rollout [model=piers] [data=plate] [scale=default]
 
 ``generate`` makes every split of a scene in a scratch folder (the cache is never
 used) and reports trajectory-steps per second. ``train`` times training iterations
 of a model at a scene's configuration and sets the achieved FLOP rate (FLOPs counted
 from the sizes of the layers each step runs) beside the fp32 matrix-multiply rate of
-the same machine, measured in the same run.
+the same machine, measured in the same run. ``rollout`` times a model's batched rollout
+of the test split beside the reference solver making the same steps.
 """
 
 from __future__ import annotations
@@ -177,7 +179,68 @@ def bench_train(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
     )
 
 
-BENCHES = {"generate": (bench_generate, "generate.csv"), "train": (bench_train, "train.csv")}
+def bench_rollout(overrides: list[str], options: argparse.Namespace) -> pd.DataFrame:
+    """Simulated trajectory-steps per second of a model's batched rollout over the test
+    split (the longest report horizon from step 2), beside the reference solver
+    integrating the same trajectories for the same steps. Weights do not change the cost,
+    so an untrained model with the scene's statistics is timed."""
+    from src.data.datamodule import TrajectoryDataModule
+    from src.evaluate import rollout_windows
+    from src.rollout import rollout
+    from src.run import build_module
+    from src.scenes import scene_module
+
+    cfg = compose_config("run", ["model=piers", "data=plate", "scale=default", "paths.output_dir=.", *overrides])
+    dm = TrajectoryDataModule(
+        cfg.data, cfg.paths.data_dir, int(cfg.model.window), int(cfg.train.stride), int(cfg.model.batch_size), ["test"]
+    )
+    dm.prepare_data()
+    dm.setup()
+    module = build_module(cfg, dm)
+    module.attach(dm.graph, dm.statistics)
+    module.eval()
+    horizon = max(int(h) for h in cfg.eval.horizons)
+    windows = rollout_windows(dm.trajectories("test"), [2], horizon)
+    trajectories = windows.displacement.shape[0]
+    seconds = float("inf")
+    for _ in range(3):  # best of three: shared machines are noisy
+        start = time.perf_counter()
+        rollout(module, windows, start=2, steps=horizon)
+        seconds = min(seconds, time.perf_counter() - start)
+    solver = scene_module(cfg.data.scene).solve_seconds(cfg.data, "test", horizon + 3)
+    model_rate, solver_rate = trajectories * horizon / seconds, trajectories * (horizon + 3) / solver
+    print(
+        f"rollout {cfg.model.name} on {cfg.data.name} ({cfg.scale.name} scale): {trajectories} trajectories x "
+        f"{horizon} steps\n  model {model_rate:,.0f} trajectory-steps/s, solver {solver_rate:,.0f}: "
+        f"{model_rate / solver_rate:.1f} x (threads {torch.get_num_threads()})"
+    )
+    return pd.DataFrame(
+        [
+            {
+                "scene": cfg.data.name,
+                "scale": cfg.scale.name,
+                "model": cfg.model.name,
+                "trajectories": trajectories,
+                "steps": horizon,
+                "model_steps_per_s": round(model_rate, 1),
+                "solver_steps_per_s": round(solver_rate, 1),
+                "speedup": round(model_rate / solver_rate, 2),
+                "threads": torch.get_num_threads(),
+                "torch": torch.__version__,
+                "command": "python -m src.bench rollout " + " ".join(overrides),
+                "commit": provenance.git_commit(),
+                "machine": provenance.machine(),
+                "date": provenance.now(),
+            }
+        ]
+    )
+
+
+BENCHES = {
+    "generate": (bench_generate, "generate.csv"),
+    "train": (bench_train, "train.csv"),
+    "rollout": (bench_rollout, "rollout.csv"),
+}
 
 
 def record(name: str, rows: pd.DataFrame, results_dir: Path) -> Path:

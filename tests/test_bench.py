@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 import pandas as pd
+import pytest
 
 from src.provenance import ROOT
 
@@ -46,3 +47,20 @@ def test_generate_benchmark_reports_the_rate(tmp_path):
     assert done.returncode == 0, done.stderr[-2000:]
     assert "trajectory-steps/s" in done.stdout
     assert pd.read_csv(out / "bench" / "generate.csv").iloc[0]["trajectories"] == 10
+
+
+def test_rollout_benchmark_sets_the_model_beside_the_solver(tmp_path):
+    out = tmp_path / "results"
+    done = subprocess.run(
+        [sys.executable, "-m", "src.bench", "rollout", "--results", str(out), "scale=tiny", "model=baseline1",
+         f"paths.data_dir={tmp_path / 'data'}"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "trajectory-steps/s" in done.stdout and "solver" in done.stdout
+    row = pd.read_csv(out / "bench" / "rollout.csv").iloc[0]
+    assert (row["scene"], row["model"], row["steps"]) == ("plate", "baseline1", 30)
+    assert row["model_steps_per_s"] > 0 and row["solver_steps_per_s"] > 0
+    assert row["speedup"] == pytest.approx(row["model_steps_per_s"] / row["solver_steps_per_s"], rel=0.02, abs=0.01)
