@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: run test bench clean-data
+.PHONY: run results test bench clean-data
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -16,6 +16,15 @@ $(STAMP): pyproject.toml
 # Table 2 at the default scale (all four models, data generated on demand), then the report.
 run: $(STAMP)
 	$(PY) -m src.run experiment=table2
+	$(PY) -m src.report
+
+# Everything in results/ at the default scale: Tables 2, 3, 5 and 6, the studies, the
+# stability report, then the tables, figures and index (about 3 hours on 2 cores).
+results: $(STAMP)
+	for e in table2 table3 table5 table6; do $(PY) -m src.run experiment=$$e || exit 1; done
+	for s in window_length message_passing global_attributes sine_generalization; do \
+		$(PY) -m src.run sweeps=$$s || exit 1; done
+	for d in elastic_beam elastoplastic_beam plate cloth; do $(PY) -m src.stability data=$$d || exit 1; done
 	$(PY) -m src.report
 
 test: $(STAMP)
