@@ -111,12 +111,13 @@ def count_flops(module: torch.nn.Module, run) -> int:
     return total
 
 
-def bench_train(overrides: list[str], options: argparse.Namespace) -> pd.DataFrame:
+def untrained_model(defaults: list[str], overrides: list[str]):
+    """A run config, its data module and an untrained model with the scene's statistics:
+    weights do not change what a step costs."""
     from src.data.datamodule import TrajectoryDataModule
     from src.run import build_module
 
-    cfg = compose_config("run", ["model=piers", "data=elastic_beam", "scale=default", "paths.output_dir=.", *overrides])
-    iterations = options.iterations
+    cfg = compose_config("run", [*defaults, "scale=default", "paths.output_dir=.", *overrides])
     dm = TrajectoryDataModule(
         cfg.data, cfg.paths.data_dir, int(cfg.model.window), int(cfg.train.stride), int(cfg.model.batch_size), ["test"]
     )
@@ -124,6 +125,33 @@ def bench_train(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
     dm.setup()
     module = build_module(cfg, dm)
     module.attach(dm.graph, dm.statistics)
+    return cfg, dm, module
+
+
+def best_seconds(run, repeats: int = 3) -> float:
+    """The shortest wall time of ``repeats`` calls: shared machines are noisy."""
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        run()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def provenance_columns(bench: str, overrides: list[str]) -> dict[str, object]:
+    return {
+        "threads": torch.get_num_threads(),
+        "torch": torch.__version__,
+        "command": f"python -m src.bench {bench} " + " ".join(overrides),
+        "commit": provenance.git_commit(),
+        "machine": provenance.machine(),
+        "date": provenance.now(),
+    }
+
+
+def bench_train(overrides: list[str], options: argparse.Namespace) -> pd.DataFrame:
+    cfg, dm, module = untrained_model(["model=piers", "data=elastic_beam"], overrides)
+    iterations = options.iterations
     opt = torch.optim.Adam(module.parameters(), lr=1e-4)
     batches = iter(dm.train_dataloader())
     batch = next(batches)
@@ -138,12 +166,7 @@ def bench_train(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
         opt.step()
 
     step(batch)  # warm-up
-    seconds = float("inf")
-    for _ in range(3):  # best of three: shared machines are noisy
-        start = time.perf_counter()
-        for _ in range(iterations):
-            step(batch)
-        seconds = min(seconds, time.perf_counter() - start)
+    seconds = best_seconds(lambda: [step(batch) for _ in range(iterations)])
     peak = max(peak, matmul_rate())
     batch_size, window = batch["displacement"].shape[0], batch["displacement"].shape[1] - 3
     window_steps = iterations * batch_size * window
@@ -168,12 +191,7 @@ def bench_train(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
                 "gflops_achieved": round(achieved / 1e9, 2),
                 "gflops_matmul_peak": round(peak / 1e9, 2),
                 "fraction_of_peak": round(achieved / peak, 4),
-                "threads": torch.get_num_threads(),
-                "torch": torch.__version__,
-                "command": "python -m src.bench train " + " ".join(overrides),
-                "commit": provenance.git_commit(),
-                "machine": provenance.machine(),
-                "date": provenance.now(),
+                **provenance_columns("train", overrides),
             }
         ]
     )
@@ -184,29 +202,16 @@ def bench_rollout(overrides: list[str], options: argparse.Namespace) -> pd.DataF
     split (the longest report horizon from step 2), beside the reference solver
     integrating the same trajectories for the same steps. Weights do not change the cost,
     so an untrained model with the scene's statistics is timed."""
-    from src.data.datamodule import TrajectoryDataModule
     from src.evaluate import rollout_windows
     from src.rollout import rollout
-    from src.run import build_module
     from src.scenes import scene_module
 
-    cfg = compose_config("run", ["model=piers", "data=plate", "scale=default", "paths.output_dir=.", *overrides])
-    dm = TrajectoryDataModule(
-        cfg.data, cfg.paths.data_dir, int(cfg.model.window), int(cfg.train.stride), int(cfg.model.batch_size), ["test"]
-    )
-    dm.prepare_data()
-    dm.setup()
-    module = build_module(cfg, dm)
-    module.attach(dm.graph, dm.statistics)
+    cfg, dm, module = untrained_model(["model=piers", "data=plate"], overrides)
     module.eval()
     horizon = max(int(h) for h in cfg.eval.horizons)
     windows = rollout_windows(dm.trajectories("test"), [2], horizon)
     trajectories = windows.displacement.shape[0]
-    seconds = float("inf")
-    for _ in range(3):  # best of three: shared machines are noisy
-        start = time.perf_counter()
-        rollout(module, windows, start=2, steps=horizon)
-        seconds = min(seconds, time.perf_counter() - start)
+    seconds = best_seconds(lambda: rollout(module, windows, start=2, steps=horizon))
     solver = scene_module(cfg.data.scene).solve_seconds(cfg.data, "test", horizon + 3)
     model_rate, solver_rate = trajectories * horizon / seconds, trajectories * (horizon + 3) / solver
     print(
@@ -225,12 +230,7 @@ def bench_rollout(overrides: list[str], options: argparse.Namespace) -> pd.DataF
                 "model_steps_per_s": round(model_rate, 1),
                 "solver_steps_per_s": round(solver_rate, 1),
                 "speedup": round(model_rate / solver_rate, 2),
-                "threads": torch.get_num_threads(),
-                "torch": torch.__version__,
-                "command": "python -m src.bench rollout " + " ".join(overrides),
-                "commit": provenance.git_commit(),
-                "machine": provenance.machine(),
-                "date": provenance.now(),
+                **provenance_columns("rollout", overrides),
             }
         ]
     )

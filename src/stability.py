@@ -78,8 +78,12 @@ def solver_cell(data_set) -> str:
     return f"substep {step:.3g} s ({substeps} per data step), finite"
 
 
+def stress_horizon(cfg: DictConfig) -> int:
+    return int(cfg.horizon_factor) * max(int(h) for h in cfg.eval.horizons)
+
+
 def run_case(cfg: DictConfig, name: str, case: DictConfig, models: dict[str, SimulatorModule]) -> dict[str, str]:
-    horizon = int(cfg.horizon_factor) * max(int(h) for h in cfg.eval.horizons)
+    horizon = stress_horizon(cfg)
     data_cfg = stressed(cfg.data, case, name, horizon + 3)
     try:
         data_set = load_split(data_cfg, str(cfg.split), cfg.paths.data_dir)
@@ -116,7 +120,7 @@ def main(cfg: DictConfig) -> None:
     stem = "stability" if scale == "default" else f"stability_{scale}"
     base = Path(cfg.paths.results_dir) / str(cfg.data.name) / stem
     write_text(base.with_suffix(".csv"), table.to_csv())
-    horizon = int(cfg.horizon_factor) * max(int(h) for h in cfg.eval.horizons)
+    horizon = stress_horizon(cfg)
     changes = "; ".join(f"{n}: {OmegaConf.to_container(c)}" for n, c in cfg.cases.items())
     lines = [
         f"# Stability under stress cases: {cfg.data.name} ({scale} scale)",
