@@ -9,6 +9,11 @@ class ConfigError(HarnessError):
     """A config key has an impossible or unknown value."""
 
 
+class UndefinedCombination(ConfigError):
+    """A model / ablation / scene combination the paper does not define; a multirun
+    over a grid skips it and marks its folder."""
+
+
 class DataError(HarnessError):
     """A data file is missing, corrupt or does not match its config."""
 

@@ -30,7 +30,7 @@ from src.atomic import write_text
 from src.checkpoint_io import AtomicCheckpointIO
 from src.cli import user_errors
 from src.data.datamodule import TrajectoryDataModule
-from src.errors import ConfigError
+from src.errors import ConfigError, UndefinedCombination
 from src.evaluate import evaluate
 from src.models.module import SimulatorModule
 
@@ -41,12 +41,12 @@ def check_combination(cfg: DictConfig) -> None:
     """Refuse model / ablation / scene combinations the paper does not define."""
     ablation = cfg.ablation
     if cfg.model.name not in ablation.applies_to:
-        raise ConfigError(
+        raise UndefinedCombination(
             f"ablation={ablation.name} modifies {', '.join(ablation.applies_to)}; "
             f"model={cfg.model.name} has no edge hidden state or force loss to ablate"
         )
     if ablation.needs_edge_forces and not cfg.data.edge_forces:
-        raise ConfigError(
+        raise UndefinedCombination(
             f"ablation={ablation.name} ({ablation.label}) removes the internal-force loss, "
             f"but data={cfg.data.name} has no internal forces along edges, so it is not defined there"
         )
@@ -253,11 +253,15 @@ def main(cfg: DictConfig) -> float | None:
     try:
         metrics = train_and_evaluate(cfg)
     except ConfigError as exc:
-        if multirun:  # one undefined combination must not stop the others
-            log.warning(f"skipped: {exc}")
+        if not multirun:
+            raise
+        # One refused job must not stop the others. Only an undefined combination marks
+        # its folder: a folder refused for holding another config's finished run keeps
+        # that run visible to the report.
+        log.warning(f"skipped: {exc}")
+        if isinstance(exc, UndefinedCombination):
             write_text(Path(cfg.paths.output_dir) / "skipped.txt", f"{exc}\n")
-            return None
-        raise
+        return None
     if not metrics:  # a DDP process other than rank 0
         return None
     return metrics["rollout_rmse"].get(str(cfg.optimized_horizon))  # what a sweeper minimises

@@ -237,8 +237,8 @@ def test_command_line_errors_name_the_culprit(tmp_path, data_dir, args, message)
         assert done.returncode == 2 and done.stderr.strip().splitlines()[-1].startswith("error:")
 
 
-def test_table_experiment_runs_as_a_multirun_and_skips_undefined_pairs(tmp_path, data_dir):
-    done = subprocess.run(
+def table2_multirun(results_dir, data_dir, max_steps):
+    return subprocess.run(
         [
             sys.executable,
             "-m",
@@ -246,13 +246,17 @@ def test_table_experiment_runs_as_a_multirun_and_skips_undefined_pairs(tmp_path,
             "experiment=table2",
             "scale=tiny",
             f"paths.data_dir={data_dir}",
-            f"paths.results_dir={tmp_path}",
-            "train.max_steps=2",
+            f"paths.results_dir={results_dir}",
+            f"train.max_steps={max_steps}",
         ],
         cwd=ROOT,
         capture_output=True,
         text=True,
     )
+
+
+def test_table_experiment_runs_as_a_multirun_and_skips_undefined_pairs(tmp_path, data_dir):
+    done = table2_multirun(tmp_path, data_dir, 2)
     assert done.returncode == 0, done.stderr[-2000:]
     runs = tmp_path / "runs" / "elastic_beam" / "tiny"
     assert sorted(p.parent.parent.name for p in runs.glob("*/seed0/metrics.json")) == [
@@ -265,6 +269,16 @@ def test_table_experiment_runs_as_a_multirun_and_skips_undefined_pairs(tmp_path,
         "baseline1-no_force_loss",
         "baseline1-zero_hidden",
     ]
+    # The same grid with another config: every finished folder refuses, and keeps its run
+    # visible to the report (no skipped marker beside it, metrics untouched).
+    before = {p: p.read_bytes() for p in runs.glob("*/seed0/metrics.json")}
+    again = table2_multirun(tmp_path, data_dir, 3)
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert "holds a finished run of another config" in again.stdout + again.stderr
+    assert {p: p.read_bytes() for p in runs.glob("*/seed0/metrics.json")} == before
+    assert len(list(runs.glob("*/seed0/skipped.txt"))) == 2
+    table, _ = collect(tmp_path / "runs")
+    assert sorted(set(table["label"]) - {REFERENCE}) == ["Baseline I", "Baseline II", "Baseline III", "Piers"]
 
 
 def test_runs_are_deterministic(tmp_path, data_dir):

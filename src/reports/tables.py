@@ -28,9 +28,9 @@ def collect(runs: Path) -> tuple[pd.DataFrame, list[str]]:
     records, incomplete = [], []
     jobs = {p.parent for p in runs.rglob("metrics.json")} | {p.parent.parent for p in runs.rglob(".hydra/config.yaml")}
     for job in sorted(jobs):
-        if (job / "skipped.txt").exists():  # an undefined model/ablation pair in a grid
-            continue
         path = job / "metrics.json"
+        if (job / "skipped.txt").exists() and not path.exists():  # an undefined model/ablation pair in a grid
+            continue
         try:
             m = json.loads(path.read_text())
         except (OSError, json.JSONDecodeError):
