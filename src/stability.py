@@ -14,12 +14,12 @@ Written to results/<scene>/stability[_<scale>].{md,csv}.
 from __future__ import annotations
 
 import copy
-import json
 import logging
 from pathlib import Path
 from typing import Any
 
 import hydra
+import numpy as np
 import pandas as pd
 import torch
 from omegaconf import DictConfig, OmegaConf, open_dict
@@ -34,8 +34,9 @@ from src.graphs import graph_from_split, graph_module
 from src.metrics import divergence_step
 from src.models.module import SimulatorModule
 from src.reports.index import provenance_notes
-from src.reports.tables import ROWS
+from src.reports.tables import table_runs
 from src.rollout import rollout
+from src.scenes import scene_module
 
 log = logging.getLogger(__name__)
 SOLVER = "Reference solver"
@@ -63,19 +64,15 @@ def _existing(cfg: DictConfig, key: str, case: str) -> Any:
     return value
 
 
-def table_runs(cfg: DictConfig) -> list[dict[str, Any]]:
-    folder = Path(cfg.paths.results_dir) / "runs" / str(cfg.data.name) / str(cfg.scale.name)
-    runs = [json.loads(p.read_text()) | {"dir": p.parent} for p in sorted(folder.glob("*/seed*/metrics.json"))]
-    runs = [r for r in runs if r.get("best_checkpoint")]
-    if not runs:
-        raise ConfigError(f"no finished runs under {folder}: run `python -m src.run experiment=...` first")
-    return runs
-
-
-def solver_cell(data_set) -> str:
+def solver_cell(data_cfg: DictConfig, data_set) -> str:
+    """The substep the solver chose for a case and its energy balance over the case's
+    trajectories (replayed with energy tracking), or why the balance is not defined."""
     substeps = int(data_set.attrs["substeps"])
     step = float(data_set.attrs["dt"]) / substeps
-    return f"substep {step:.3g} s ({substeps} per data step), finite"
+    scene = scene_module(data_cfg.scene)
+    error = scene.energy_error(data_cfg, np.asarray(data_set[scene.FORCING], dtype=np.float64))
+    balance = "energy balance not tracked (plastic)" if error is None else f"energy balance within {error:.1e}"
+    return f"substep {step:.3g} s ({substeps} per data step), finite, {balance}"
 
 
 def stress_horizon(cfg: DictConfig) -> int:
@@ -94,7 +91,7 @@ def run_case(cfg: DictConfig, name: str, case: DictConfig, models: dict[str, Sim
     graph = graph_from_split(str(data_cfg.scene), data_set)
     truth = data.displacement[:, 3 : 3 + horizon]
     threshold = float(cfg.eval.divergence_factor) * float(truth.abs().max())
-    cells = {SOLVER: solver_cell(data_set)}
+    cells = {SOLVER: solver_cell(data_cfg, data_set)}
     for label, module in models.items():
         module.attach(graph)
         with torch.no_grad():
@@ -108,12 +105,13 @@ def run_case(cfg: DictConfig, name: str, case: DictConfig, models: dict[str, Sim
 @hydra.main(version_base="1.3", config_path=str(provenance.ROOT / "conf"), config_name="stability")
 @user_errors
 def main(cfg: DictConfig) -> None:
-    runs = table_runs(cfg)
-    models = {}
-    for run in sorted(runs, key=lambda r: (ROWS.index(r["label"]) if r["label"] in ROWS else len(ROWS), r["seed"])):
-        label = run["label"] if run["seed"] == 0 else f"{run['label']} (seed {run['seed']})"
-        models[label] = SimulatorModule.load_from_checkpoint(run["dir"] / "checkpoints" / run["best_checkpoint"],
-                                                             map_location="cpu").eval()
+    runs = table_runs(cfg.paths.results_dir, cfg.data.name, cfg.scale.name)
+    models = {
+        run["row"]: SimulatorModule.load_from_checkpoint(
+            run["dir"] / "checkpoints" / run["best_checkpoint"], map_location="cpu"
+        ).eval()
+        for run in runs
+    }
     table = pd.DataFrame({name: run_case(cfg, name, case, models) for name, case in cfg.cases.items()})
     table.index.name = "Model"
     scale = str(cfg.scale.name)
@@ -128,8 +126,9 @@ def main(cfg: DictConfig) -> None:
         f"Rollouts of {horizon} steps ({cfg.horizon_factor} x the longest table horizon) from step 2 of every "
         f"`{cfg.split}` trajectory, regenerated with each change ({changes}). A rollout diverges at the first "
         f"step with NaN, Inf or an error above {cfg.eval.divergence_factor:g} x the largest true displacement. "
-        f"{SOLVER}: the substep its stability analysis chose for the case (the data are checked finite), or why "
-        "it refused the case.",
+        f"{SOLVER}: the substep its stability analysis chose for the case (the data are checked finite) and the "
+        "largest violation of its energy balance (kinetic + strain + dissipated - external work, relative to the "
+        "largest of them) over the case's trajectories, or why it refused the case.",
         "",
         table.to_markdown(),
         "",

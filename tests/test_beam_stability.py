@@ -11,22 +11,13 @@ import pytest
 from src.errors import SolverError
 from src.physics.explicit import CentralDifference, energy_balance_error, simulate
 from src.physics.modal import stable_step
-from src.scenes.beam import sample_loads, setup
+from src.scenes.beam import energy_error, response, sample_loads, setup
 
 
 def run_white_noise(cfg, steps: int, count: int = 4):
     beam = setup(cfg.data)
     load, *_ = sample_loads(cfg.data, "white_noise", 7, 0, count, steps, beam.model)
-    record = simulate(
-        beam.stepper,
-        np.repeat(beam.equilibrium, count, axis=0),
-        beam.equilibrium_state.repeat(count),
-        load,
-        beam.gravity_force,
-        beam.substeps,
-        track_energy=True,
-    )
-    return beam, record
+    return beam, response(beam, load, track_energy=True)
 
 
 def test_stiff_material_gets_substeps_and_stays_stable(tiny_beam):
@@ -92,3 +83,10 @@ def test_the_computed_stable_step_is_the_real_limit(tiny_beam, factor, stays_bou
     except SolverError:
         grown = np.inf
     assert (grown < 10) == stays_bounded
+
+
+def test_the_energy_balance_is_reported_for_elastic_beams_only(tiny_beam):
+    elastic, plastic = tiny_beam(), tiny_beam(scene="elastoplastic_beam")
+    load, *_ = sample_loads(elastic.data, "white_noise", 7, 0, 2, 200, setup(elastic.data).model)
+    assert 0 < energy_error(elastic.data, load) < 1e-2
+    assert energy_error(plastic.data, load) is None  # its plastic dissipation is not booked

@@ -10,7 +10,7 @@ from src.errors import SolverError
 from src.physics.cloth import simulate
 from src.physics.explicit import CentralDifference
 from src.physics.modal import stable_step
-from src.scenes.cloth import check_drag, sample_wind, setup
+from src.scenes.cloth import check_drag, energy_error, sample_wind, setup
 from tests.conftest import compose_config
 
 
@@ -109,3 +109,9 @@ def test_refining_the_substep_converges_at_second_order():
     assert setup(cloth_cfg().data).substeps == 22  # k = 1 is the auto step
     coarse, fine = np.abs(runs[0] - runs[1]).max(), np.abs(runs[1] - runs[2]).max()
     assert 3.5 < coarse / fine < 4.5 and fine < 2e-4  # m
+
+
+def test_the_energy_balance_in_gusty_wind_closes_to_the_scheme_error():
+    cfg = cloth_cfg()
+    error = energy_error(cfg.data, sample_wind(cfg.data, 3, 0, 2, 120))
+    assert 0 < error < 0.02  # wind work, drag and damping all booked: only the explicit scheme's error is left

@@ -13,6 +13,7 @@ from omegaconf import open_dict
 from src.errors import SolverError
 from src.physics.explicit import CentralDifference, energy_balance_error, simulate
 from src.physics.modal import stable_step
+from src.scenes.beam import response
 from src.scenes.plate import sample_loads, setup
 from tests.conftest import compose_config
 
@@ -24,16 +25,7 @@ def tiny(*overrides: str):
 def white_noise_run(cfg, steps: int, count: int = 2):
     plate = setup(cfg.data)
     load, _ = sample_loads(cfg.data, 7, 0, count, steps, plate.model)
-    record = simulate(
-        plate.stepper,
-        np.repeat(plate.equilibrium, count, axis=0),
-        plate.equilibrium_state.repeat(count),
-        load,
-        plate.gravity_force,
-        plate.substeps,
-        track_energy=True,
-    )
-    return plate, record
+    return plate, response(plate, load, track_energy=True)
 
 
 def test_stiff_material_gets_more_substeps_and_stays_stable():

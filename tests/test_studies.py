@@ -144,9 +144,35 @@ def test_stability_rolls_every_table_model_out_on_every_stress_case(studies):
     table = pd.read_csv(root / "elastic_beam" / "stability_tiny.csv", index_col=0)
     assert list(table.index) == ["Reference solver", "Baseline I", "Baseline I (seed 1)"]
     assert list(table.columns) == ["loads_3x", "loads_10x", "stiffer_material", "undamped"]
-    assert table.loc["Reference solver"].str.match(r"substep \S+ s \(\d+ per data step\), finite").all()
+    balance = r"substep \S+ s \(\d+ per data step\), finite, energy balance within (\S+)$"
+    solver = table.loc["Reference solver"].str.extract(balance)
+    assert solver[0].notna().all() and (solver[0].astype(float) < 0.05).all()
     assert table.loc["Reference solver", "stiffer_material"] != table.loc["Reference solver", "loads_3x"]
     assert table.drop(index="Reference solver").stack().str.match(r"(stable for 80 steps|diverged at step \d+)$").all()
+
+
+def test_error_against_run_time_places_the_table_models_beside_the_solver_variants(studies):
+    root, data, _ = studies
+    out = run("-m", "src.cost", "data=elastic_beam", "scale=tiny", f"paths.results_dir={root}",
+              f"paths.data_dir={data}")
+    base = root / "elastic_beam" / "cost_tiny"
+    table = pd.read_csv(base.with_suffix(".csv"), index_col="method")
+    variants = compose_config("cost", ["scale=tiny"]).variants
+    assert list(table.index) == [f"Solver: {v}" for v in variants] + ["Baseline I", "Baseline I (seed 1)"]
+    assert (table.loc["Solver: finest", ["rmse_10", "rmse_20", "rmse_40"]] == 0).all()
+    assert table.loc["Solver: mesh_quarter", "nodes"] < table.loc["Solver: data", "nodes"]
+    assert table.loc["Solver: mesh_quarter", "rmse_40"] > table.loc["Solver: data", "rmse_40"] > 0
+    assert (table["seconds_per_step"] > 0).all() and table.loc["Baseline I", "train_seconds"] > 0
+    assert base.with_suffix(".png").read_bytes().startswith(PNG)
+    assert "| Solver: mesh_half" in base.with_suffix(".md").read_text() and "command: `python -m src.cost" in out.stdout
+
+
+def test_error_against_run_time_needs_a_solver(studies):
+    root, data, _ = studies
+    done = subprocess.run([sys.executable, "-m", "src.cost", "data=flag_simple", "scale=tiny",
+                           f"paths.results_dir={root}"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert "data=flag_simple has no solver to compare with" in done.stderr.strip().splitlines()[-1]
 
 
 def test_a_stress_case_scales_lists_and_scalars_and_names_an_unknown_key():

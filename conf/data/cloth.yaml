@@ -20,6 +20,7 @@ report:
   table: table6             # the paper's table for this scene
   title: One-step and multi-step displacement prediction error for the cloth
   unit: 1.0e-3              # errors are shown in multiples of this (as in the paper)
+resolution: [geometry.cells]   # the key that sets the mesh size (python -m src.cost coarsens it)
 geometry:                   # the flag lies in the x-z plane; the pole is its edge at x = 0
   width: 2.0                # m, along mesh u = world x, away from the pole
   height: 1.0               # m, along mesh v = world z, along the pole

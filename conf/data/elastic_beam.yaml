@@ -18,6 +18,7 @@ report:
   table: table2             # the paper's table for this scene
   title: One-step and multi-step displacement prediction error for the elastic beam
   unit: 1.0e-4              # errors are shown in multiples of this (as in the paper)
+resolution: [geometry.elements]   # the keys that set the mesh size (python -m src.cost coarsens them)
 geometry:
   length: 70.0              # m
   elements: 10              # 11 nodes, 20 directed edges

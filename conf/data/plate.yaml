@@ -22,6 +22,7 @@ report:
   unit: 1.0e-3              # errors are shown in multiples of this (as in the paper)
   targets:
     stress: {unit: 1.0e6, si: Pa}   # von Mises stress errors in MPa
+resolution: [mesh.length_divisions, mesh.width_divisions]   # the keys that set the mesh size (src.cost)
 geometry:                   # Table 4
   length: 0.1               # m, along x; the clamped short edge is at x = 0
   width: 0.05               # m, along y

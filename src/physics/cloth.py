@@ -352,6 +352,15 @@ def simulate(
     return ClothRecord(disp, vel, acc, energy)
 
 
+def energy_balance_error(energy: dict[str, np.ndarray]) -> np.ndarray:
+    """Largest violation of kinetic + strain + gravity + dissipated - wind work = const
+    over a run, relative to the largest energy involved, per trajectory ``(B,)``."""
+    stored = energy["kinetic"] + energy["membrane"] + energy["bending"] + energy["gravity"]
+    total = stored + energy["dissipated"] - energy["wind_work"]
+    drift = np.abs(total - total[:, :1]).max(axis=1)
+    return drift / np.maximum.reduce([np.abs(energy[k]).max(axis=1) for k in ("kinetic", "gravity", "wind_work")])
+
+
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Dot product of component arrays ``(3, ...)``."""
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]

@@ -63,6 +63,7 @@ def write_index(root: Path) -> Path:
         "Tables (the paper's)": tables,
         "Vibration-pattern errors": sorted(root.glob("*/vibration*.md")),
         "Stability under stress cases (`python -m src.stability`)": sorted(root.glob("*/stability*.md")),
+        "Error against run time (`python -m src.cost`)": sorted(root.glob("*/cost*.md")),
         "Studies (`sweeps=`)": sorted((root / "studies").glob("*/*.md")),
     }
     for name, files in groups.items():

@@ -11,16 +11,32 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
 from src.atomic import write_text
+from src.errors import ConfigError
 from src.reports.index import provenance_notes
 
 ROWS = ["Piers", "Baseline I", "Baseline II", "Baseline III"]
 DISPLACEMENT = "displacement"
 REFERENCE = "Zero acceleration"  # d(n+1) = 2 d(n) - d(n-1): what a model must beat
 STUDIES = "sweeps"  # runs/<STUDIES>/<study>/...: the runs of a study, reported on their own
+
+
+def table_runs(results_dir: str | Path, scene: str, scale: str) -> list[dict[str, Any]]:
+    """The metrics of every finished run of a scene's table (one with a best checkpoint),
+    in the table's row order, each with its folder (``dir``) and row label (``row``)."""
+    folder = Path(results_dir) / "runs" / str(scene) / str(scale)
+    runs = [json.loads(p.read_text()) | {"dir": p.parent} for p in sorted(folder.glob("*/seed*/metrics.json"))]
+    runs = [r for r in runs if r.get("best_checkpoint")]
+    if not runs:
+        raise ConfigError(f"no finished runs under {folder}: run `python -m src.run experiment=...` first")
+    runs.sort(key=lambda r: (ROWS.index(r["label"]) if r["label"] in ROWS else len(ROWS), r["seed"]))
+    for r in runs:
+        r["row"] = r["label"] if r["seed"] == 0 else f"{r['label']} (seed {r['seed']})"
+    return runs
 
 
 def collect(runs: Path) -> tuple[pd.DataFrame, list[str]]:

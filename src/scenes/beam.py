@@ -21,12 +21,14 @@ from src.checks import non_negative, one_of, positive, span
 from src.data.h5 import Schema, SplitPlan
 from src.errors import ConfigError
 from src.physics.beam import DOFS, BeamModel, ElementState
-from src.physics.explicit import CentralDifference, relax_to_equilibrium, simulate
+from src.physics.explicit import CentralDifference, Record, energy_balance_error, relax_to_equilibrium, simulate
 from src.physics.materials import make_material
 from src.physics.modal import choose_substep, natural_frequencies, rayleigh_coefficients, stable_step
 
 # Bump when the solver's output for an unchanged config changes: cached data is keyed on it.
 VERSION = 2
+
+FORCING = "external_force"  # the recorded field that drives a trajectory (see ``respond``)
 
 SCHEMA: Schema = {
     "reference_position": (("node", 2), "float64"),
@@ -212,14 +214,7 @@ def plan_split(data: Any, split: str) -> SplitPlan:
         for first in range(0, n_traj, batch):
             count = min(batch, n_traj - first)
             force, node, dof, scale = sample_loads(data, load_kind, int(spec.seed), first, count, steps, model)
-            record = simulate(
-                beam.stepper,
-                np.repeat(beam.equilibrium, count, axis=0),
-                beam.equilibrium_state.repeat(count),
-                force,
-                beam.gravity_force,
-                beam.substeps,
-            )
+            record = response(beam, force)
             yield (
                 first,
                 {
@@ -255,6 +250,36 @@ def plan_split(data: Any, split: str) -> SplitPlan:
         "supports": OmegaConf.to_container(data.supports, resolve=True),
     }
     return SplitPlan(n_traj, steps, static, attrs, chunks())
+
+
+def response(structure: Any, force: np.ndarray, track_energy: bool = False) -> Record:
+    """The motion of a beam or plate setup from its gravity equilibrium under nodal
+    loads ``(B, T, N, 3)``."""
+    count = force.shape[0]
+    return simulate(
+        structure.stepper,
+        np.repeat(structure.equilibrium, count, axis=0),
+        structure.equilibrium_state.repeat(count),
+        force,
+        structure.gravity_force,
+        structure.substeps,
+        track_energy=track_energy,
+    )
+
+
+def respond(data: Any, forcing: np.ndarray) -> np.ndarray:
+    """Displacements ``(B, T, N, 3)`` under given nodal loads (the ``FORCING`` field of
+    another discretisation's trajectories, transferred to this mesh)."""
+    return response(setup(data), forcing).displacement
+
+
+def energy_error(data: Any, forcing: np.ndarray) -> float | None:
+    """Largest violation of the energy balance over a replay of ``forcing``, relative to
+    the largest energy involved; None for a plastic material, whose dissipation the
+    balance does not track."""
+    if data.material.model != "elastic":
+        return None
+    return float(energy_balance_error(response(setup(data), forcing, track_energy=True).energy).max())
 
 
 def solve_seconds(data: Any, split: str, steps: int) -> float:

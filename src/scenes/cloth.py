@@ -23,12 +23,14 @@ from omegaconf import OmegaConf
 from src.checks import non_negative, positive, span
 from src.data.h5 import Schema, SplitPlan
 from src.errors import ConfigError, SolverError
-from src.physics.cloth import DOFS, Air, ClothModel, drag_rate, grid_mesh, simulate
+from src.physics.cloth import DOFS, Air, ClothModel, drag_rate, energy_balance_error, grid_mesh, simulate
 from src.physics.explicit import CentralDifference
 from src.physics.modal import choose_substep, stable_step
 
 # Bump when the solver's output for an unchanged config changes: cached data is keyed on it.
 VERSION = 1
+
+FORCING = "wind"  # the recorded field that drives a trajectory (see ``respond``)
 
 SCHEMA: Schema = {
     "reference_position": (("node", 3), "float64"),
@@ -224,6 +226,22 @@ def plan_split(data: Any, split: str) -> SplitPlan:
         "wind": OmegaConf.to_container(data.wind, resolve=True),
     }
     return SplitPlan(n_traj, steps, static, attrs, chunks())
+
+
+def respond(data: Any, forcing: np.ndarray) -> np.ndarray:
+    """Displacements ``(B, T, N, 3)`` under a given free-stream wind ``(B, T, 3)`` (the
+    ``FORCING`` field of another discretisation's trajectories: it has no node axis)."""
+    cloth = setup(data)
+    check_drag(cloth, forcing)
+    return simulate(cloth.stepper, forcing, cloth.gravity_force, cloth.air, cloth.substeps).displacement
+
+
+def energy_error(data: Any, forcing: np.ndarray) -> float:
+    """Largest violation of the energy balance over a replay of the wind ``forcing``,
+    relative to the largest energy involved."""
+    cloth = setup(data)
+    record = simulate(cloth.stepper, forcing, cloth.gravity_force, cloth.air, cloth.substeps, track_energy=True)
+    return float(energy_balance_error(record.energy).max())
 
 
 def solve_seconds(data: Any, split: str, steps: int) -> float:

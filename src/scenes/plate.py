@@ -22,13 +22,15 @@ from omegaconf import OmegaConf
 from src.checks import non_negative, one_of, positive, span
 from src.data.h5 import Schema, SplitPlan
 from src.errors import ConfigError
-from src.physics.explicit import CentralDifference, relax_to_equilibrium, simulate
+from src.physics.explicit import CentralDifference, energy_balance_error, relax_to_equilibrium
 from src.physics.modal import choose_substep, natural_frequencies, stable_step
 from src.physics.shell import DOFS, NODE_CLAMPED, NODE_NORMAL, ShellModel, ShellState, rectangle_mesh
-from src.scenes.beam import damping_coefficients
+from src.scenes.beam import damping_coefficients, response
 
 # Bump when the solver's output for an unchanged config changes: cached data is keyed on it.
 VERSION = 1
+
+FORCING = "external_force"  # the recorded field that drives a trajectory (see ``respond``)
 
 SCHEMA: Schema = {
     "reference_position": (("node", 3), "float64"),
@@ -181,14 +183,7 @@ def plan_split(data: Any, split: str) -> SplitPlan:
         for first in range(0, n_traj, batch):
             count = min(batch, n_traj - first)
             force, scale = sample_loads(data, int(spec.seed), first, count, steps, model)
-            record = simulate(
-                plate.stepper,
-                np.repeat(plate.equilibrium, count, axis=0),
-                plate.equilibrium_state.repeat(count),
-                force,
-                plate.gravity_force,
-                plate.substeps,
-            )
+            record = response(plate, force)
             yield (
                 first,
                 {
@@ -237,6 +232,18 @@ def nodal_stress(model: ShellModel, element_output: np.ndarray, block: int = 64)
     for t in range(0, steps, block):
         out[:, t : t + block] = model.nodal_von_mises(element_output[:, t : t + block])
     return out
+
+
+def respond(data: Any, forcing: np.ndarray) -> np.ndarray:
+    """Displacements ``(B, T, N, 3)`` under given nodal loads (the ``FORCING`` field of
+    another discretisation's trajectories, transferred to this mesh)."""
+    return response(setup(data), forcing).displacement
+
+
+def energy_error(data: Any, forcing: np.ndarray) -> float:
+    """Largest violation of the energy balance over a replay of ``forcing``, relative to
+    the largest energy involved."""
+    return float(energy_balance_error(response(setup(data), forcing, track_energy=True).energy).max())
 
 
 def solve_seconds(data: Any, split: str, steps: int) -> float:
