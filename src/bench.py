@@ -15,20 +15,23 @@ of the test split beside the reference solver making the same steps.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import torch
 from hydra import compose, initialize_config_dir
-from omegaconf import DictConfig, open_dict
+from omegaconf import DictConfig, OmegaConf, open_dict
 
 from src import provenance
 from src.atomic import write_text
 from src.cli import user_errors
 from src.data.store import ensure_split
+from src.reports.bench import write_bench_summary
 
 CONF = provenance.ROOT / "conf"
 
@@ -111,13 +114,13 @@ def count_flops(module: torch.nn.Module, run) -> int:
     return total
 
 
-def untrained_model(defaults: list[str], overrides: list[str]):
+def untrained_model(defaults: list[str], overrides: list[str], cfg: DictConfig | None = None):
     """A run config, its data module and an untrained model with the scene's statistics:
-    weights do not change what a step costs."""
+    weights do not change what a step costs. ``cfg`` replaces the composed config."""
     from src.data.datamodule import TrajectoryDataModule
     from src.run import build_module
 
-    cfg = compose_config("run", [*defaults, "scale=default", "paths.output_dir=.", *overrides])
+    cfg = cfg or run_config(defaults, overrides)
     dm = TrajectoryDataModule(
         cfg.data, cfg.paths.data_dir, int(cfg.model.window), int(cfg.train.stride), int(cfg.model.batch_size), ["test"]
     )
@@ -126,6 +129,10 @@ def untrained_model(defaults: list[str], overrides: list[str]):
     module = build_module(cfg, dm)
     module.attach(dm.graph, dm.statistics)
     return cfg, dm, module
+
+
+def run_config(defaults: list[str], overrides: list[str]) -> DictConfig:
+    return compose_config("run", [*defaults, "scale=default", "paths.output_dir=.", *overrides])
 
 
 def best_seconds(run, repeats: int = 3) -> float:
@@ -151,29 +158,16 @@ def provenance_columns(bench: str, overrides: list[str]) -> dict[str, object]:
 
 def bench_train(overrides: list[str], options: argparse.Namespace) -> pd.DataFrame:
     cfg, dm, module = untrained_model(["model=piers", "data=elastic_beam"], overrides)
-    iterations = options.iterations
-    opt = torch.optim.Adam(module.parameters(), lr=1e-4)
-    batches = iter(dm.train_dataloader())
-    batch = next(batches)
-    forward = count_flops(module.net, lambda: module.window_loss(batch, train=True))
-    flops_per_iteration = 3 * forward  # backward costs about twice the forward pass
     peak = matmul_rate()
-
-    def step(b):
-        loss = module.window_loss(b, train=True)["loss"]
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-
-    step(batch)  # warm-up
-    seconds = best_seconds(lambda: [step(batch) for _ in range(iterations)])
+    timing = train_step_timing(module, dm, options.iterations)
     peak = max(peak, matmul_rate())
-    batch_size, window = batch["displacement"].shape[0], batch["displacement"].shape[1] - 3
-    window_steps = iterations * batch_size * window
-    achieved = flops_per_iteration * iterations / seconds
+    batch_size, window = timing["batch"], timing["window"]
+    window_steps = options.iterations * batch_size * window
+    seconds = timing["seconds_per_iteration"] * options.iterations
+    achieved = timing["flops_per_iteration"] * options.iterations / seconds
     print(
         f"train {cfg.model.name} on {cfg.data.name} ({cfg.scale.name} scale): batch "
-        f"{batch_size} x window {window}, {iterations} iterations"
+        f"{batch_size} x window {window}, {options.iterations} iterations"
     )
     print(
         f"  {window_steps / seconds:,.0f} window-steps/s, {achieved / 1e9:.1f} GFLOP/s achieved; "
@@ -195,6 +189,29 @@ def bench_train(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
             }
         ]
     )
+
+
+def train_step_timing(module, dm, iterations: int, repeats: int = 3) -> dict[str, float]:
+    """The best wall time per training iteration (forward, backward, Adam) on one batch,
+    its FLOPs (backward taken as twice the forward) and the batch's shape."""
+    opt = torch.optim.Adam(module.parameters(), lr=1e-4)
+    batch = next(iter(dm.train_dataloader()))
+    forward = count_flops(module.net, lambda: module.window_loss(batch, train=True))
+
+    def step() -> None:
+        loss = module.window_loss(batch, train=True)["loss"]
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+
+    step()  # warm-up
+    seconds = best_seconds(lambda: [step() for _ in range(iterations)], repeats) / iterations
+    return {
+        "seconds_per_iteration": seconds,
+        "flops_per_iteration": 3 * forward,
+        "batch": batch["displacement"].shape[0],
+        "window": batch["displacement"].shape[1] - 3,
+    }
 
 
 def bench_rollout(overrides: list[str], options: argparse.Namespace) -> pd.DataFrame:
@@ -236,10 +253,132 @@ def bench_rollout(overrides: list[str], options: argparse.Namespace) -> pd.DataF
     )
 
 
+def synthetic_splits(data: DictConfig, data_dir: str) -> None:
+    """Every split of ``data`` as random motions of the right shapes, where ``load_split``
+    finds them: a learned model's step costs the same on any values, and the solver could
+    not make data on a 10^4-node mesh in a benchmark's time."""
+    from src.data.h5 import SplitPlan, write_split
+    from src.data.store import split_attrs, split_path
+    from src.scenes import scene_module
+
+    scene = scene_module(data.scene)
+    static = scene.static_fields(scene.build_model(data))
+    sizes = {"node": len(static["reference_position"]), "cell": len(static["cells"]), "time": int(data.steps)}
+    attrs = {
+        "dt": float(data.dt),
+        "gravity": OmegaConf.to_container(data, resolve=True)["gravity"],
+        "synthetic": "random motions of the right shapes, for timing only",
+    }
+    rng = np.random.default_rng(0)
+    for split, spec in data.splits.items():
+        n = int(spec.trajectories)
+        arrays = {
+            name: SYNTHETIC_AMPLITUDE * rng.standard_normal([n if d == "trajectory" else sizes.get(d, d) for d in dims])
+            for name, (dims, *_) in scene.SCHEMA.items()
+            if name not in static
+        }
+        plan = SplitPlan(n, sizes["time"], static, attrs, [(0, arrays)])
+        write_split(split_path(data, split, data_dir), plan, scene.SCHEMA, split_attrs(data, split, attrs), 0.0)
+
+
+SYNTHETIC_AMPLITUDE = 1e-3  # of the random fields: any finite value costs the same
+
+
+def bench_scaling(overrides: list[str], options: argparse.Namespace) -> pd.DataFrame:
+    """Cost per trajectory-step against the number of nodes, for the solver (timed
+    substeps x the substeps its stable limit demands) and each model (a batched rollout
+    and a training iteration on synthetic data of the mesh's size), with the growth
+    exponent fitted over the sizes."""
+    from src.evaluate import rollout_windows
+    from src.rollout import rollout
+    from src.scenes import resized, scene_module
+
+    horizon = options.steps
+    base = run_config(["data=plate"], overrides).data
+    scene = scene_module(base.scene)
+    rows = []
+    for factor in options.mesh_factors:
+        data = resized(base, factor)
+        nodes = len(scene.build_model(data).mass)
+        seconds, substeps = scene.substep_cost(data, int(base.splits.test.trajectories), options.substeps)
+        rows.append({"method": "solver", "nodes": nodes, "substeps": substeps,
+                     "rollout_seconds_per_step": seconds * substeps, "train_seconds_per_window_step": None})
+        print(f"{data.name} {nodes} nodes: solver {seconds * substeps:.3g} s per trajectory-step ({substeps} substeps)")
+        mesh = [f"data.{k}={json.dumps(_plain(data, k))}" for k in data.resolution]
+        splits = ["data.splits.train.trajectories=2", "data.splits.valid.trajectories=1"]
+        with tempfile.TemporaryDirectory() as scratch:
+            for model in options.models:
+                cfg = run_config([f"data={base.name}", f"model={model}"],
+                                 [*overrides, *mesh, *splits, f"paths.data_dir={scratch}"])
+                with open_dict(cfg):
+                    cfg.data.steps = max(horizon, int(cfg.model.window)) + 3
+                synthetic_splits(cfg.data, scratch)
+                cfg, dm, module = untrained_model([], [], cfg)
+                train = train_step_timing(module, dm, 1, options.repeats)
+                window_steps = train["batch"] * train["window"]
+                module.eval()
+                windows = rollout_windows(dm.trajectories("test"), [2], horizon)
+                with torch.no_grad():
+                    run = best_seconds(lambda: rollout(module, windows, start=2, steps=horizon), options.repeats)
+                rows.append({
+                    "method": model,
+                    "nodes": nodes,
+                    "substeps": None,
+                    "rollout_seconds_per_step": run / (horizon * windows.displacement.shape[0]),
+                    "train_seconds_per_window_step": train["seconds_per_iteration"] / window_steps,
+                })
+                print(f"  {model}: rollout {rows[-1]['rollout_seconds_per_step']:.3g} s, "
+                      f"training {rows[-1]['train_seconds_per_window_step']:.3g} s per trajectory-step")
+    table = pd.DataFrame(rows)
+    table["exponent"] = table.groupby("method")["rollout_seconds_per_step"].transform(
+        lambda cost: growth_exponent(table.loc[cost.index, "nodes"], cost))
+    table["train_exponent"] = table.groupby("method")["train_seconds_per_window_step"].transform(
+        lambda cost: growth_exponent(table.loc[cost.index, "nodes"], cost))
+    for method, group in table.groupby("method", sort=False):
+        print(f"{method}: cost per step ~ nodes^{group.exponent.iloc[0]:.2f}"
+              + (f", training ~ nodes^{group.train_exponent.iloc[0]:.2f}" if method != "solver" else ""))
+    table.insert(0, "scene", str(base.name))
+    table.insert(1, "scale", "default")
+    for key, value in provenance_columns("scaling", overrides).items():
+        table[key] = value
+    scaling_figure(table, options.results / "bench" / f"scaling_{base.name}.png")
+    return table
+
+
+def _plain(cfg: DictConfig, key: str):
+    value = OmegaConf.select(cfg, key)
+    return OmegaConf.to_container(value) if OmegaConf.is_list(value) else value
+
+
+def growth_exponent(nodes: pd.Series, cost: pd.Series) -> float:
+    """Slope of log cost against log nodes, least squares over the sizes."""
+    ok = cost.notna() & (cost > 0)
+    if ok.sum() < 2:
+        return float("nan")
+    return float(np.polyfit(np.log(nodes[ok].astype(float)), np.log(cost[ok].astype(float)), 1)[0])
+
+
+def scaling_figure(table: pd.DataFrame, path: Path) -> Path:
+    from src.reports.plotting import plt, save_png
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    columns = {"rollout_seconds_per_step": ("exponent", "rollout (solver: all substeps)"),
+               "train_seconds_per_window_step": ("train_exponent", "training")}
+    for ax, (column, (slope, title)) in zip(axes, columns.items()):
+        for method, group in table.groupby("method", sort=False):
+            if group[column].notna().any():
+                ax.plot(group.nodes, group[column], "o-", label=f"{method} (nodes^{group[slope].iloc[0]:.2f})")
+        ax.set(xscale="log", yscale="log", xlabel="mesh nodes", ylabel="seconds per trajectory-step",
+               title=f"{table.scene.iloc[0]}: {title}")
+        ax.legend()
+    return save_png(fig, path)
+
+
 BENCHES = {
     "generate": (bench_generate, "generate.csv"),
     "train": (bench_train, "train.csv"),
     "rollout": (bench_rollout, "rollout.csv"),
+    "scaling": (bench_scaling, "scaling.csv"),
 }
 
 
@@ -260,12 +399,19 @@ def main(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(prog="python -m src.bench", description="benchmarks; see the module docstring")
     parser.add_argument("bench", choices=sorted(BENCHES))
     parser.add_argument("--iterations", type=int, default=20, help="timed training iterations (train)")
+    parser.add_argument("--mesh-factors", type=lambda v: [float(f) for f in v.split(",")], default=[0.5, 1, 2, 4, 6.5],
+                        help="mesh divisions x these factors (scaling; the default mesh is 1)")
+    parser.add_argument("--models", type=lambda v: v.split(","), default=["piers", "baseline1"], help="scaling")
+    parser.add_argument("--steps", type=int, default=10, help="timed rollout steps per trajectory (scaling)")
+    parser.add_argument("--substeps", type=int, default=20, help="timed solver substeps (scaling)")
+    parser.add_argument("--repeats", type=int, default=2, help="best of this many timings (scaling)")
     parser.add_argument("--results", type=Path, default=provenance.ROOT / "results", help="writes <results>/bench/")
     parser.add_argument("overrides", nargs="*", help="Hydra overrides such as data=elastic_beam")
     options = parser.parse_intermixed_args(argv)
     fn, filename = BENCHES[options.bench]
     rows = fn(options.overrides, options)
     print(f"written to {record(filename, rows, options.results)}")
+    print(f"summary: {write_bench_summary(options.results / 'bench')}")
 
 
 if __name__ == "__main__":

@@ -13,7 +13,6 @@ data, which are the solver's `data` variant. Written to results/<scene>/cost[_<s
 
 from __future__ import annotations
 
-import copy
 import logging
 import time
 from pathlib import Path
@@ -22,7 +21,7 @@ from typing import Any
 import hydra
 import numpy as np
 import torch
-from omegaconf import DictConfig, OmegaConf, open_dict
+from omegaconf import DictConfig, open_dict
 
 from src import provenance
 from src.checks import positive
@@ -34,24 +33,18 @@ from src.metrics import divergence_step, rollout_rmse
 from src.physics.transfer import interpolation_matrix, parametric_coordinates
 from src.reports.cost import write_cost_report
 from src.reports.tables import table_runs
-from src.scenes import scene_module
+from src.scenes import resized, scene_module
 
 log = logging.getLogger(__name__)
 
 
 def variant_data(data: DictConfig, variant: DictConfig, name: str) -> DictConfig:
     """``data`` at a variant's substep fraction and mesh size."""
-    out = copy.deepcopy(data)
-    with open_dict(out):
-        if variant.get("courant") is not None:
+    out = resized(data, positive(variant, "mesh", f"variants.{name}"))
+    if variant.get("courant") is not None:
+        with open_dict(out):
             out.solver.courant = positive(variant, "courant", f"variants.{name}")
             out.solver.substep = "auto"
-        factor = positive(variant, "mesh", f"variants.{name}")
-        for key in data.get("resolution") or []:
-            value = OmegaConf.select(out, key)
-            sizes = list(value) if OmegaConf.is_list(value) else [value]
-            scaled = [max(1, round(int(v) * factor)) for v in sizes]
-            OmegaConf.update(out, key, scaled if OmegaConf.is_list(value) else scaled[0])
     return out
 
 

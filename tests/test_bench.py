@@ -64,3 +64,38 @@ def test_rollout_benchmark_sets_the_model_beside_the_solver(tmp_path):
     assert (row["scene"], row["model"], row["steps"]) == ("plate", "baseline1", 30)
     assert row["model_steps_per_s"] > 0 and row["solver_steps_per_s"] > 0
     assert row["speedup"] == pytest.approx(row["model_steps_per_s"] / row["solver_steps_per_s"], rel=0.02, abs=0.01)
+
+
+def test_scaling_benchmark_fits_growth_exponents_over_mesh_sizes(tmp_path):
+    out = tmp_path / "results"
+    done = subprocess.run(
+        [sys.executable, "-m", "src.bench", "scaling", "--results", str(out), "data=cloth", "--mesh-factors", "0.5,1,2",
+         "--models", "piers", "--steps", "3", "--substeps", "2", "--repeats", "1"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    rows = pd.read_csv(out / "bench" / "scaling.csv")
+    assert list(rows.method) == ["solver", "piers"] * 3
+    nodes = rows[rows.method == "solver"].nodes.tolist()
+    assert nodes == sorted(nodes) and nodes[1] == 153  # the default flag at factor 1
+    assert (rows.rollout_seconds_per_step > 0).all()
+    assert (rows[rows.method == "piers"].train_seconds_per_window_step > 0).all()
+    assert rows.exponent.notna().all() and "piers: cost per step ~ nodes^" in done.stdout
+    assert (out / "bench" / "scaling_cloth.png").read_bytes().startswith(b"\x89PNG")
+    summary = (out / "bench" / "README.md").read_text()
+    assert "## Scaling with mesh size" in summary and "nodes^1" in summary
+
+
+def test_matrix_free_highest_frequency_and_substeps_match_the_dense_analysis():
+    from src.physics.modal import highest_frequency
+    from src.scenes import plate
+    from tests.conftest import compose_config
+
+    data = compose_config("generate", ["data=plate", "scale=tiny"]).data
+    dense = plate.setup(data)
+    omega = highest_frequency(dense.model, float(data.solver.fd_step))
+    assert omega == pytest.approx(dense.frequencies.max(), rel=1e-6)
+    seconds, substeps = plate.substep_cost(data, batch=2, timed=2)
+    assert seconds > 0 and substeps == dense.substeps

@@ -61,15 +61,21 @@ def split_path(data: DictConfig, split: str, data_dir: str | Path) -> Path:
 
 def ensure_split(data: DictConfig, split: str, data_dir: str | Path, force: bool = False) -> SplitStatus:
     """Generate a split unless a file for exactly this config exists already."""
-    spec = split_spec(data, split)
     path = split_path(data, split, data_dir)
     if path.exists() and not force:
         return SplitStatus(split, path, generated=False)
     started = time.perf_counter()
     scene = scene_module(data.scene)
     plan = scene.plan_split(data, split)
-    attrs = {
-        **plan.attrs,
+    write_split(path, plan, scene.SCHEMA, split_attrs(data, split, plan.attrs), started)
+    return SplitStatus(split, path, generated=True)
+
+
+def split_attrs(data: DictConfig, split: str, scene_attrs: dict[str, Any]) -> dict[str, Any]:
+    """A split file's attributes: the scene's own, and what ties the file to its config."""
+    spec = split_spec(data, split)
+    return {
+        **scene_attrs,
         "scene": str(data.scene),
         "name": str(data.name),
         "split": split,
@@ -78,8 +84,6 @@ def ensure_split(data: DictConfig, split: str, data_dir: str | Path, force: bool
         "git_commit": provenance.git_commit(),
         "created": provenance.now(),
     }
-    write_split(path, plan, scene.SCHEMA, attrs, started)
-    return SplitStatus(split, path, generated=True)
 
 
 def load_split(data: DictConfig, split: str, data_dir: str | Path) -> TrajectorySet:

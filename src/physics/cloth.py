@@ -32,12 +32,10 @@ vectorised over trajectories and elements, assembled by one sparse product.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import LinearOperator, eigsh
 
 from src.errors import SolverError
 from src.physics.explicit import CentralDifference
@@ -248,25 +246,6 @@ class ClothModel:
 
     def body_force(self, gravity: np.ndarray) -> np.ndarray:
         return self.mass * np.asarray(gravity, dtype=float)[None]
-
-    def max_frequency(self, fd_step: float, tol: float = 1e-6) -> float:
-        """Highest angular natural frequency (rad/s) of the free nodes at rest, by
-        Lanczos on M^-1/2 K M^-1/2 with K v from central differences of the forces."""
-        free = np.flatnonzero(~self.fixed.ravel())
-        scale = 1.0 / np.sqrt(self.mass.ravel()[free])
-
-        def k_times(v: np.ndarray) -> np.ndarray:
-            u = np.zeros((2, self.n_nodes * 3))
-            u[0, free] = fd_step * scale * v.ravel()
-            u[1] = -u[0]
-            f, _, _ = self.internal_forces(u.reshape(2, self.n_nodes, 3), None)
-            f = f.reshape(2, -1)[:, free]
-            return -scale * (f[0] - f[1]) / (2.0 * fd_step)
-
-        op = LinearOperator((free.size, free.size), matvec=k_times, dtype=float)
-        v0 = np.cos(np.arange(free.size))  # fixed start: the same estimate every run
-        top = eigsh(op, k=1, which="LA", v0=v0, tol=tol, return_eigenvectors=False)[0]
-        return math.sqrt(max(top, 0.0))
 
 
 @dataclass

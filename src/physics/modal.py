@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 from scipy.linalg import eigh
+from scipy.sparse.linalg import LinearOperator, eigsh
 
 from src.errors import SolverError
 from src.physics.structure import Structure
@@ -37,6 +38,28 @@ def natural_frequencies(model: Structure, displacement: np.ndarray, state: Any, 
     m = model.mass.ravel()[~model.fixed.ravel()]
     eig = eigh(k, np.diag(m), eigvals_only=True)
     return np.sqrt(np.clip(eig, 0.0, None))
+
+
+def highest_frequency(model: Structure, step: float, tol: float = 1e-6) -> float:
+    """Highest angular natural frequency (rad/s) of the free DOFs at the reference, by
+    Lanczos on M^-1/2 K M^-1/2 with K v from central differences of the forces: no
+    stiffness matrix is formed, so it serves meshes too large for ``natural_frequencies``."""
+    free = np.flatnonzero(~model.fixed.ravel())
+    scale = 1.0 / np.sqrt(model.mass.ravel()[free])
+    state = model.initial_state(2)
+
+    def k_times(v: np.ndarray) -> np.ndarray:
+        u = np.zeros((2, model.mass.size))
+        u[0, free] = step * scale * v.ravel()
+        u[1] = -u[0]
+        f, _, _ = model.internal_forces(u.reshape(2, *model.mass.shape), state)
+        f = f.reshape(2, -1)[:, free]
+        return -scale * (f[0] - f[1]) / (2.0 * step)
+
+    op = LinearOperator((free.size, free.size), matvec=k_times, dtype=float)
+    v0 = np.cos(np.arange(free.size))  # fixed start: the same estimate every run
+    top = eigsh(op, k=1, which="LA", v0=v0, tol=tol, return_eigenvectors=False)[0]
+    return math.sqrt(max(top, 0.0))
 
 
 def stable_step(omega: np.ndarray, mass_damping: float, stiffness_damping: float) -> float:

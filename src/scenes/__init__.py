@@ -16,8 +16,11 @@ Modules are imported on first use, so a scene's dependencies load only when need
 """
 from __future__ import annotations
 
+import copy
 import importlib
 from types import ModuleType
+
+from omegaconf import DictConfig, OmegaConf, open_dict
 
 from src.checks import one_of
 
@@ -31,3 +34,16 @@ SCENES: dict[str, str] = {
 
 def scene_module(name: str) -> ModuleType:
     return importlib.import_module(SCENES[one_of(name, SCENES, "data.scene")])
+
+
+def resized(data: DictConfig, factor: float) -> DictConfig:
+    """``data`` with every key of ``data.resolution`` (the mesh divisions) scaled by
+    ``factor``, rounded, at least 1."""
+    out = copy.deepcopy(data)
+    with open_dict(out):
+        for key in data.get("resolution") or []:
+            value = OmegaConf.select(out, key)
+            sizes = list(value) if OmegaConf.is_list(value) else [value]
+            scaled = [max(1, round(int(v) * factor)) for v in sizes]
+            OmegaConf.update(out, key, scaled if OmegaConf.is_list(value) else scaled[0])
+    return out

@@ -25,7 +25,7 @@ from src.data.h5 import Schema, SplitPlan
 from src.errors import ConfigError, SolverError
 from src.physics.cloth import DOFS, Air, ClothModel, drag_rate, energy_balance_error, grid_mesh, simulate
 from src.physics.explicit import CentralDifference
-from src.physics.modal import choose_substep, stable_step
+from src.physics.modal import choose_substep, highest_frequency, stable_step
 
 # Bump when the solver's output for an unchanged config changes: cached data is keyed on it.
 VERSION = 1
@@ -114,7 +114,7 @@ def _setup(data: Any) -> ClothSetup:
         normal_drag=non_negative(data.air, "normal_drag", "data.air"),
         tangential_drag=non_negative(data.air, "tangential_drag", "data.air"),
     )
-    omega = model.max_frequency(positive(solver, "fd_step", "data.solver"))
+    omega = highest_frequency(model, positive(solver, "fd_step", "data.solver"))
     limit = stable_step(np.array([omega]), alpha, beta)
     requested = None if solver.substep == "auto" else positive(solver, "substep", "data.solver")
     courant = positive(solver, "courant", "data.solver")
@@ -200,14 +200,7 @@ def plan_split(data: Any, split: str) -> SplitPlan:
                 },
             )
 
-    static = {
-        "reference_position": model.reference,
-        "mesh_pos": model.mesh_pos,
-        "cells": model.cells,
-        "node_type": model.node_type,
-        "boundary": model.fixed.astype(np.uint8),
-        "mass": model.mass,
-    }
+    static = static_fields(model)
     attrs = {
         "dt": cloth.dt,
         "gravity": cloth.gravity.tolist(),
@@ -228,6 +221,18 @@ def plan_split(data: Any, split: str) -> SplitPlan:
     return SplitPlan(n_traj, steps, static, attrs, chunks())
 
 
+def static_fields(model: ClothModel) -> dict[str, np.ndarray]:
+    """The fields of a split that do not change over time: the mesh and its handles."""
+    return {
+        "reference_position": model.reference,
+        "mesh_pos": model.mesh_pos,
+        "cells": model.cells,
+        "node_type": model.node_type,
+        "boundary": model.fixed.astype(np.uint8),
+        "mass": model.mass,
+    }
+
+
 def respond(data: Any, forcing: np.ndarray) -> np.ndarray:
     """Displacements ``(B, T, N, 3)`` under a given free-stream wind ``(B, T, 3)`` (the
     ``FORCING`` field of another discretisation's trajectories: it has no node axis)."""
@@ -242,6 +247,16 @@ def energy_error(data: Any, forcing: np.ndarray) -> float:
     cloth = setup(data)
     record = simulate(cloth.stepper, forcing, cloth.gravity_force, cloth.air, cloth.substeps, track_energy=True)
     return float(energy_balance_error(record.energy).max())
+
+
+def substep_cost(data: Any, batch: int, timed: int) -> tuple[float, int]:
+    """Seconds per trajectory and substep on ``data``'s mesh (``timed`` substeps of
+    ``batch`` flags in still air, drag included: a substep costs the same in any state)
+    and the substeps per data step its stable limit demands."""
+    cloth = setup(data)  # matrix-free already: the highest frequency by Lanczos
+    begin = time.perf_counter()
+    simulate(cloth.stepper, np.zeros((batch, 2, 3)), cloth.gravity_force, cloth.air, timed)
+    return (time.perf_counter() - begin) / (batch * (timed + 1)), cloth.substeps
 
 
 def solve_seconds(data: Any, split: str, steps: int) -> float:

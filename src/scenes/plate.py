@@ -22,8 +22,8 @@ from omegaconf import OmegaConf
 from src.checks import non_negative, one_of, positive, span
 from src.data.h5 import Schema, SplitPlan
 from src.errors import ConfigError
-from src.physics.explicit import CentralDifference, energy_balance_error, relax_to_equilibrium
-from src.physics.modal import choose_substep, natural_frequencies, stable_step
+from src.physics.explicit import CentralDifference, energy_balance_error, relax_to_equilibrium, simulate
+from src.physics.modal import choose_substep, highest_frequency, natural_frequencies, stable_step
 from src.physics.shell import DOFS, NODE_CLAMPED, NODE_NORMAL, ShellModel, ShellState, rectangle_mesh
 from src.scenes.beam import damping_coefficients, response
 
@@ -196,15 +196,7 @@ def plan_split(data: Any, split: str) -> SplitPlan:
                 },
             )
 
-    node_type = np.where(model.clamped, NODE_CLAMPED, NODE_NORMAL)
-    static = {
-        "reference_position": model.reference,
-        "mesh_pos": model.mesh_pos,
-        "cells": model.cells,
-        "node_type": node_type,
-        "boundary": model.fixed.astype(np.uint8),
-        "mass": model.mass,
-    }
+    static = static_fields(model)
     attrs = {
         "dt": plate.dt,
         "gravity": float(data.gravity),
@@ -221,6 +213,18 @@ def plan_split(data: Any, split: str) -> SplitPlan:
         "supports": OmegaConf.to_container(data.supports, resolve=True),
     }
     return SplitPlan(n_traj, steps, static, attrs, chunks())
+
+
+def static_fields(model: ShellModel) -> dict[str, np.ndarray]:
+    """The fields of a split that do not change over time: the mesh and its supports."""
+    return {
+        "reference_position": model.reference,
+        "mesh_pos": model.mesh_pos,
+        "cells": model.cells,
+        "node_type": np.where(model.clamped, NODE_CLAMPED, NODE_NORMAL),
+        "boundary": model.fixed.astype(np.uint8),
+        "mass": model.mass,
+    }
 
 
 def nodal_stress(model: ShellModel, element_output: np.ndarray, block: int = 64) -> np.ndarray:
@@ -244,6 +248,23 @@ def energy_error(data: Any, forcing: np.ndarray) -> float:
     """Largest violation of the energy balance over a replay of ``forcing``, relative to
     the largest energy involved."""
     return float(energy_balance_error(response(setup(data), forcing, track_energy=True).energy).max())
+
+
+def substep_cost(data: Any, batch: int, timed: int) -> tuple[float, int]:
+    """Seconds per trajectory and substep on ``data``'s mesh (``timed`` substeps of
+    ``batch`` trajectories from the flat plate: a substep costs the same in any state)
+    and the substeps per data step at the undamped stable limit. Matrix-free, for meshes
+    too large to make data on in a benchmark's time."""
+    model = build_model(data)
+    dt = positive(data, "dt", "data")
+    omega = highest_frequency(model, positive(data.solver, "fd_step", "data.solver"))
+    substeps = choose_substep(dt, 2.0 / omega, positive(data.solver, "courant", "data.solver"), None)
+    stepper = CentralDifference(model, dt / substeps, 1.0)  # the damping's value does not change the cost
+    rest = np.zeros((batch, *model.mass.shape))
+    begin = time.perf_counter()
+    simulate(stepper, rest, model.initial_state(batch), np.zeros((batch, 2, *model.mass.shape)),
+             model.body_force(float(data.gravity)), timed)
+    return (time.perf_counter() - begin) / (batch * (timed + 1)), substeps
 
 
 def solve_seconds(data: Any, split: str, steps: int) -> float:

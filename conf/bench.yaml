@@ -1,0 +1,9 @@
+# What results/bench/README.md holds the benchmarks' figures against (issue targets).
+targets:
+  train_fraction_of_peak: 0.5    # training FLOP rate / fp32 matmul rate (Piers, plate and beam)
+  rollout_speedup: 10.0          # fastest model's trajectory-steps/s / the solver's (plate, cloth)
+  scaling_exponent: 1.0          # learned-model cost per step ~ nodes^exponent, at most this
+  generate_seconds:              # data generation, per scene and scale
+    elastic_beam/paper: 120
+    plate/default: 300
+    cloth/default: 300

@@ -1,0 +1,79 @@
+"""results/bench/README.md: every benchmark's figures in one page, beside the targets in
+conf/bench.yaml, rebuilt from the CSV files after each ``python -m src.bench`` run."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+from omegaconf import OmegaConf
+
+from src import provenance
+from src.atomic import write_text
+
+TARGETS = provenance.ROOT / "conf" / "bench.yaml"
+SLACK = 0.05  # a fitted exponent this far above its target still meets it (timing noise)
+
+
+def _meets(ok: bool) -> str:
+    return "meets" if ok else "misses"
+
+
+def _section(title: str, table: pd.DataFrame, notes: list[str]) -> list[str]:
+    return [f"## {title}", "", table.to_markdown(index=False), "", *notes, ""]
+
+
+def write_bench_summary(bench_dir: Path) -> Path:
+    targets = OmegaConf.load(TARGETS).targets
+    lines = [
+        "# Benchmarks",
+        "",
+        f"Rebuilt from the CSV files here at {provenance.now()}; each row carries its command, commit, machine, "
+        "torch version and threads. Targets: conf/bench.yaml.",
+        "",
+    ]
+    read = {p.stem: pd.read_csv(p) for p in sorted(bench_dir.glob("*.csv"))}
+    if "train" in read:
+        t = read["train"]
+        goal = float(targets.train_fraction_of_peak)
+        t = t.assign(target=[f"{_meets(f >= goal)} {goal:.0%}" if m == "piers" else ""
+                             for m, f in zip(t.model, t.fraction_of_peak)])
+        cols = ["scene", "scale", "model", "batch", "window", "window_steps_per_s", "gflops_achieved",
+                "gflops_matmul_peak", "fraction_of_peak", "target", "date"]
+        lines += _section("Training throughput (`train`)", t[cols], ["FLOPs counted from the layer sizes; "
+                          "backward taken as twice the forward pass; peak = fp32 matmul of the same run."])
+    if "rollout" in read:
+        r = read["rollout"]
+        goal = float(targets.rollout_speedup)
+        best = r.groupby(["scene", "scale"]).speedup.transform("max")
+        r = r.assign(target=[f"{_meets(b >= goal)} {goal:g} x" if s == b else "" for s, b in zip(r.speedup, best)])
+        cols = ["scene", "scale", "model", "trajectories", "steps", "model_steps_per_s", "solver_steps_per_s",
+                "speedup", "target", "date"]
+        lines += _section("Rollout throughput (`rollout`)", r[cols], ["Trajectory-steps per second of the batched "
+                          "test rollout; the solver integrates the same trajectories for the same steps."])
+    if "scaling" in read:
+        s = read["scaling"]
+        goal = float(targets.scaling_exponent)
+        per = s.groupby(["scene", "method"], sort=False).agg(
+            nodes=("nodes", lambda n: f"{n.min()}-{n.max()}"), exponent=("exponent", "first"),
+            train_exponent=("train_exponent", "first"), date=("date", "first")).reset_index()
+        per["target"] = [
+            "" if m == "solver" else f"{_meets(e <= goal + SLACK)} nodes^{goal:g}"
+            for m, e in zip(per.method, per.exponent)
+        ]
+        lines += _section("Scaling with mesh size (`scaling`)", per.round(2), [
+            "Exponent: least-squares slope of log cost per trajectory-step against log nodes (the solver's cost "
+            f"includes the substeps its stable limit demands); within {SLACK} of the target counts as meeting it. "
+            "Per-size rows: scaling.csv; plots: scaling_<scene>.png."])
+    if "generate" in read:
+        g = read["generate"]
+        limits = {k: float(v) for k, v in targets.generate_seconds.items()}
+        g = g.assign(target=[
+            f"{_meets(sec <= limits[k])} {limits[k]:g} s" if k in limits else ""
+            for k, sec in zip(g.scene + "/" + g.scale, g.seconds)
+        ])
+        cols = ["scene", "scale", "trajectories", "steps", "seconds", "traj_steps_per_s", "target", "date"]
+        lines += _section("Data generation (`generate`)", g[cols], ["Every split of the scene, in a scratch folder."])
+    path = bench_dir / "README.md"
+    write_text(path, "\n".join(lines))
+    return path
