@@ -57,3 +57,22 @@ def test_gradients_agree_between_the_two_paths():
     total.backward()
     for a, b in zip(fused, (p.grad for p in net.parameters())):
         torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-5)
+
+
+@pytest.mark.parametrize("steps", [1, 7])
+def test_the_edge_gru_matches_the_library_gru_in_values_and_gradients(steps):
+    from src.models.gru import EdgeGRU
+
+    torch.manual_seed(0)
+    gru = EdgeGRU(11, 6).double()
+    x = torch.randn(50, steps, 11, dtype=torch.float64, requires_grad=True)
+    h0 = torch.randn(1, 50, 6, dtype=torch.float64, requires_grad=True)
+    results = []
+    for forward in (gru.forward, lambda a, b: torch.nn.GRU.forward(gru, a, b)):
+        gru.zero_grad()
+        x.grad = h0.grad = None
+        out, last = forward(x, h0)
+        (out.sin().sum() + last.square().sum()).backward()
+        results.append([out, last, x.grad, h0.grad, *(p.grad for p in gru.parameters())])
+    for mine, library in zip(*results):
+        torch.testing.assert_close(mine, library, rtol=1e-12, atol=1e-12)

@@ -22,6 +22,7 @@ import torch
 from torch import nn
 
 from src.models.graph_inputs import StepInputs, aggregate, select_step
+from src.models.gru import EdgeGRU
 from src.models.mlp import mlp
 
 
@@ -43,7 +44,7 @@ class Piers(nn.Module):
         # The node update outputs node_size channels that replace the node state; when
         # the raw node input has another size a linear map brings it to node_size.
         self.encode = nn.Identity() if node_in == node_size else nn.Linear(node_in, node_size)
-        self.gru = nn.GRU(edge_in + 2 * node_size, hidden_size, batch_first=True)
+        self.gru = EdgeGRU(edge_in + 2 * node_size, hidden_size)
         self.node_update = mlp(node_size + force_in + hidden_size + global_in, width, layers, node_size)
         self.decoder = mlp(node_size, width, layers, out)
         self.hidden_size = hidden_size
