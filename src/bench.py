@@ -290,15 +290,18 @@ def bench_scaling(overrides: list[str], options: argparse.Namespace) -> pd.DataF
     and a training iteration on synthetic data of the mesh's size), with the growth
     exponent fitted over the sizes."""
     from src.evaluate import rollout_windows
+    from src.physics.transfer import parametric_coordinates
     from src.rollout import rollout
     from src.scenes import resized, scene_module
 
     horizon = options.steps
     base = run_config(["data=plate"], overrides).data
     scene = scene_module(base.scene)
+    reference = scene.build_model(base).reference
+    dims = parametric_coordinates(reference).shape[1]  # nodes grow as the divisions to this power
     rows = []
-    for factor in options.mesh_factors:
-        data = resized(base, factor)
+    for target in options.nodes:
+        data = resized(base, (target / len(reference)) ** (1.0 / dims))
         nodes = len(scene.build_model(data).mass)
         seconds, substeps = scene.substep_cost(data, int(base.splits.test.trajectories), options.substeps)
         rows.append({"method": "solver", "nodes": nodes, "substeps": substeps,
@@ -399,8 +402,8 @@ def main(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(prog="python -m src.bench", description="benchmarks; see the module docstring")
     parser.add_argument("bench", choices=sorted(BENCHES))
     parser.add_argument("--iterations", type=int, default=20, help="timed training iterations (train)")
-    parser.add_argument("--mesh-factors", type=lambda v: [float(f) for f in v.split(",")], default=[0.5, 1, 2, 4, 6.5],
-                        help="mesh divisions x these factors (scaling; the default mesh is 1)")
+    parser.add_argument("--nodes", type=lambda v: [int(n) for n in v.split(",")], default=[100, 300, 1000, 3000, 10000],
+                        help="about these many mesh nodes (scaling: the default mesh's divisions, scaled)")
     parser.add_argument("--models", type=lambda v: v.split(","), default=["piers", "baseline1"], help="scaling")
     parser.add_argument("--steps", type=int, default=10, help="timed rollout steps per trajectory (scaling)")
     parser.add_argument("--substeps", type=int, default=20, help="timed solver substeps (scaling)")

@@ -69,7 +69,7 @@ def test_rollout_benchmark_sets_the_model_beside_the_solver(tmp_path):
 def test_scaling_benchmark_fits_growth_exponents_over_mesh_sizes(tmp_path):
     out = tmp_path / "results"
     done = subprocess.run(
-        [sys.executable, "-m", "src.bench", "scaling", "--results", str(out), "data=cloth", "--mesh-factors", "0.5,1,2",
+        [sys.executable, "-m", "src.bench", "scaling", "--results", str(out), "data=cloth", "--nodes", "40,153,600",
          "--models", "piers", "--steps", "3", "--substeps", "2", "--repeats", "1"],
         cwd=ROOT,
         capture_output=True,
@@ -79,7 +79,7 @@ def test_scaling_benchmark_fits_growth_exponents_over_mesh_sizes(tmp_path):
     rows = pd.read_csv(out / "bench" / "scaling.csv")
     assert list(rows.method) == ["solver", "piers"] * 3
     nodes = rows[rows.method == "solver"].nodes.tolist()
-    assert nodes == sorted(nodes) and nodes[1] == 153  # the default flag at factor 1
+    assert nodes == sorted(nodes) and nodes[1] == 153  # the default flag
     assert (rows.rollout_seconds_per_step > 0).all()
     assert (rows[rows.method == "piers"].train_seconds_per_window_step > 0).all()
     assert rows.exponent.notna().all() and "piers: cost per step ~ nodes^" in done.stdout
