@@ -52,7 +52,7 @@ def solver_row(name: str, data: DictConfig, split: str, forcing: np.ndarray, poi
     """Replay ``forcing`` on a variant's discretisation; displacements at the test mesh's
     ``points``, the substep and the seconds per trajectory and data step."""
     scene = scene_module(data.scene)
-    plan = scene.plan_split(data, split)  # static fields only: integration is lazy
+    plan = scene.plan_split(data, split)  # sets the solver up; integration is lazy and not used
     static = plan.static
     cells = static["cells"] if "cells" in static else static["elements"]
     to_points = interpolation_matrix(points, parametric_coordinates(static["reference_position"]), cells)
@@ -67,7 +67,7 @@ def solver_row(name: str, data: DictConfig, split: str, forcing: np.ndarray, poi
     try:
         disp = np.concatenate([scene.respond(data, load[i : i + batch]) for i in range(0, len(load), batch)])
     except SolverError as exc:
-        return row | {"displacement": None, "note": f"refused: {exc}"}
+        return row | {"displacement": None, "note": str(exc)}
     seconds = time.perf_counter() - begin
     return row | {
         "displacement": np.einsum("pv,btvd->btpd", to_points, disp),
@@ -80,8 +80,11 @@ def score(pred: np.ndarray, truth: np.ndarray, starts: list[int], horizons: list
     """Rollout RMSE at each horizon after every start, as the models are scored (a
     horizon at or past divergence has none), and the divergence step."""
     horizon = max(horizons)
-    cut = lambda x: torch.from_numpy(np.concatenate([x[:, s + 1 : s + 1 + horizon] for s in starts]))  # noqa: E731
-    p, t = cut(pred), cut(truth)
+
+    def windows(x: np.ndarray) -> torch.Tensor:  # rollout steps 1..horizon after each start, stacked
+        return torch.from_numpy(np.concatenate([x[:, s + 1 : s + 1 + horizon] for s in starts]))
+
+    p, t = windows(pred), windows(truth)
     diverged = divergence_step(p, t, factor * float(t.abs().max()))
     return {"rollout_rmse": rollout_rmse(p, t, horizons, diverged), "diverged_at": diverged}
 

@@ -21,7 +21,7 @@ def rmse_cell(row: dict[str, Any], horizon: int, unit: float) -> str:
     if value is not None:
         return f"{value / unit:.3g}"
     if row.get("note"):
-        return "refused"
+        return "failed (see below)"
     return f"diverged at step {row['diverged_at']}"
 
 
@@ -105,6 +105,7 @@ def write_cost_report(
         "",
         cost_table(rows, horizons, unit).to_markdown(),
         "",
+        *(f"- {r['method']} failed: {r['note']}" for r in rows if r.get("note")),
         *provenance_notes(command, models),
         f"- solver variants run on: {provenance.machine()} at {provenance.now()}",
     ]
