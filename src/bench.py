@@ -367,10 +367,12 @@ def scaling_figure(table: pd.DataFrame, path: Path) -> Path:
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     columns = {"rollout_seconds_per_step": ("exponent", "rollout (solver: all substeps)"),
                "train_seconds_per_window_step": ("train_exponent", "training")}
+    colour = {m: f"C{i}" for i, m in enumerate(table.method.unique())}  # one colour per method in both panels
     for ax, (column, (slope, title)) in zip(axes, columns.items()):
         for method, group in table.groupby("method", sort=False):
             if group[column].notna().any():
-                ax.plot(group.nodes, group[column], "o-", label=f"{method} (nodes^{group[slope].iloc[0]:.2f})")
+                ax.plot(group.nodes, group[column], "o-", color=colour[method],
+                        label=f"{method} (nodes^{group[slope].iloc[0]:.2f})")
         ax.set(xscale="log", yscale="log", xlabel="mesh nodes", ylabel="seconds per trajectory-step",
                title=f"{table.scene.iloc[0]}: {title}")
         ax.legend()
