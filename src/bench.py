@@ -344,7 +344,6 @@ def bench_scaling(overrides: list[str], options: argparse.Namespace) -> pd.DataF
     table.insert(1, "scale", "default")
     for key, value in provenance_columns("scaling", overrides).items():
         table[key] = value
-    scaling_figure(table, options.results / "bench" / f"scaling_{base.name}.png")
     return table
 
 
@@ -359,24 +358,6 @@ def growth_exponent(nodes: pd.Series, cost: pd.Series) -> float:
     if ok.sum() < 2:
         return float("nan")
     return float(np.polyfit(np.log(nodes[ok].astype(float)), np.log(cost[ok].astype(float)), 1)[0])
-
-
-def scaling_figure(table: pd.DataFrame, path: Path) -> Path:
-    from src.reports.plotting import plt, save_png
-
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    columns = {"rollout_seconds_per_step": ("exponent", "rollout (solver: all substeps)"),
-               "train_seconds_per_window_step": ("train_exponent", "training")}
-    colour = {m: f"C{i}" for i, m in enumerate(table.method.unique())}  # one colour per method in both panels
-    for ax, (column, (slope, title)) in zip(axes, columns.items()):
-        for method, group in table.groupby("method", sort=False):
-            if group[column].notna().any():
-                ax.plot(group.nodes, group[column], "o-", color=colour[method],
-                        label=f"{method} (nodes^{group[slope].iloc[0]:.2f})")
-        ax.set(xscale="log", yscale="log", xlabel="mesh nodes", ylabel="seconds per trajectory-step",
-               title=f"{table.scene.iloc[0]}: {title}")
-        ax.legend()
-    return save_png(fig, path)
 
 
 BENCHES = {

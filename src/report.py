@@ -5,7 +5,8 @@
 The paper's tables per scene and scale (src/reports/tables.py) with their vibration-
 pattern errors (src/reports/vibration.py), each study's table and
 plot (src/reports/studies.py), the figures of both from the saved rollouts and logs
-(src/reports/figures.py), and the index of it all (src/reports/index.py).
+(src/reports/figures.py), the benchmark summary and scaling plots from results/bench/*.csv
+(src/reports/bench.py), and the index of it all (src/reports/index.py).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import sys
 from pathlib import Path
 
 from src import provenance
+from src.reports.bench import write_bench_summary
 from src.reports.figures import write_figures
 from src.reports.index import write_index
 from src.reports.studies import setting, swept_key, write_studies
@@ -53,6 +55,8 @@ def main(argv: list[str] | None = None) -> None:
         group = group.assign(name=names)
         for path in write_figures(group, title, folder, suffix, args.data_dir):
             print(f"wrote {path}")
+    if any((args.out / "bench").glob("*.csv")):
+        print(f"wrote {write_bench_summary(args.out / 'bench')}")
     print(f"wrote {write_index(args.out)}")
     for job in incomplete:
         print(f"incomplete (no metrics.json): {job}")

@@ -1,5 +1,6 @@
 """results/bench/README.md: every benchmark's figures in one page, beside the targets in
-conf/bench.yaml, rebuilt from the CSV files after each ``python -m src.bench`` run."""
+conf/bench.yaml, and the scaling plots, rebuilt from the CSV files after each
+``python -m src.bench`` run and by ``python -m src.report``."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from omegaconf import OmegaConf
 
 from src import provenance
 from src.atomic import write_text
+from src.reports.plotting import plt, save_png
 
 TARGETS = provenance.ROOT / "conf" / "bench.yaml"
 SLACK = 0.05  # a fitted exponent this far above its target still meets it (timing noise)
@@ -21,6 +23,22 @@ def _meets(ok: bool) -> str:
 
 def _section(title: str, table: pd.DataFrame, notes: list[str]) -> list[str]:
     return [f"## {title}", "", table.to_markdown(index=False), "", *notes, ""]
+
+
+def scaling_figure(table: pd.DataFrame, path: Path) -> Path:
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    columns = {"rollout_seconds_per_step": ("exponent", "rollout (solver: all substeps)"),
+               "train_seconds_per_window_step": ("train_exponent", "training")}
+    colour = {m: f"C{i}" for i, m in enumerate(table.method.unique())}  # one colour per method in both panels
+    for ax, (column, (slope, title)) in zip(axes, columns.items()):
+        for method, group in table.groupby("method", sort=False):
+            if group[column].notna().any():
+                ax.plot(group.nodes, group[column], "o-", color=colour[method],
+                        label=f"{method} (nodes^{group[slope].iloc[0]:.2f})")
+        ax.set(xscale="log", yscale="log", xlabel="mesh nodes", ylabel="seconds per trajectory-step",
+               title=f"{table.scene.iloc[0]}: {title}")
+        ax.legend()
+    return save_png(fig, path)
 
 
 def write_bench_summary(bench_dir: Path) -> Path:
@@ -61,6 +79,8 @@ def write_bench_summary(bench_dir: Path) -> Path:
             "" if m == "solver" else f"{_meets(e <= goal + SLACK)} nodes^{goal:g}"
             for m, e in zip(per.method, per.exponent)
         ]
+        for scene, rows in s.groupby("scene"):
+            scaling_figure(rows, bench_dir / f"scaling_{scene}.png")
         lines += _section("Scaling with mesh size (`scaling`)", per.round(2), [
             "Exponent: least-squares slope of log cost per trajectory-step against log nodes (the solver's cost "
             f"includes the substeps its stable limit demands); within {SLACK} of the target counts as meeting it. "
