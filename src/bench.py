@@ -333,10 +333,8 @@ def bench_scaling(overrides: list[str], options: argparse.Namespace) -> pd.DataF
                 print(f"  {model}: rollout {rows[-1]['rollout_seconds_per_step']:.3g} s, "
                       f"training {rows[-1]['train_seconds_per_window_step']:.3g} s per trajectory-step")
     table = pd.DataFrame(rows)
-    table["exponent"] = table.groupby("method")["rollout_seconds_per_step"].transform(
-        lambda cost: growth_exponent(table.loc[cost.index, "nodes"], cost))
-    table["train_exponent"] = table.groupby("method")["train_seconds_per_window_step"].transform(
-        lambda cost: growth_exponent(table.loc[cost.index, "nodes"], cost))
+    for slope, cost in (("exponent", "rollout_seconds_per_step"), ("train_exponent", "train_seconds_per_window_step")):
+        table[slope] = table.groupby("method")[cost].transform(lambda c: growth_exponent(table.nodes[c.index], c))
     for method, group in table.groupby("method", sort=False):
         print(f"{method}: cost per step ~ nodes^{group.exponent.iloc[0]:.2f}"
               + (f", training ~ nodes^{group.train_exponent.iloc[0]:.2f}" if method != "solver" else ""))

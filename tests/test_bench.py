@@ -11,26 +11,18 @@ import pytest
 from src.provenance import ROOT
 
 
-def test_train_benchmark_reports_throughput_against_the_matmul_peak(tmp_path):
-    out = tmp_path / "results"
+def bench(out, *args: str) -> subprocess.CompletedProcess:
+    """``python -m src.bench ARGS --results OUT``, which must succeed."""
     done = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "src.bench",
-            "train",
-            "--iterations",
-            "2",
-            "--results",
-            str(out),
-            "scale=tiny",
-            f"paths.data_dir={tmp_path / 'data'}",
-        ],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
+        [sys.executable, "-m", "src.bench", *args, "--results", str(out)], cwd=ROOT, capture_output=True, text=True
     )
     assert done.returncode == 0, done.stderr[-2000:]
+    return done
+
+
+def test_train_benchmark_reports_throughput_against_the_matmul_peak(tmp_path):
+    out = tmp_path / "results"
+    done = bench(out, "train", "--iterations", "2", "scale=tiny", f"paths.data_dir={tmp_path / 'data'}")
     assert "window-steps/s" in done.stdout and "fraction" in done.stdout
     row = pd.read_csv(out / "bench" / "train.csv").iloc[0]
     assert row["gflops_matmul_peak"] > 0 and 0 < row["fraction_of_peak"] < 1.5
@@ -38,27 +30,14 @@ def test_train_benchmark_reports_throughput_against_the_matmul_peak(tmp_path):
 
 def test_generate_benchmark_reports_the_rate(tmp_path):
     out = tmp_path / "results"
-    done = subprocess.run(
-        [sys.executable, "-m", "src.bench", "generate", "--results", str(out), "scale=tiny"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-    )
-    assert done.returncode == 0, done.stderr[-2000:]
+    done = bench(out, "generate", "scale=tiny")
     assert "trajectory-steps/s" in done.stdout
     assert pd.read_csv(out / "bench" / "generate.csv").iloc[0]["trajectories"] == 10
 
 
 def test_rollout_benchmark_sets_the_model_beside_the_solver(tmp_path):
     out = tmp_path / "results"
-    done = subprocess.run(
-        [sys.executable, "-m", "src.bench", "rollout", "--results", str(out), "scale=tiny", "model=baseline1",
-         f"paths.data_dir={tmp_path / 'data'}"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-    )
-    assert done.returncode == 0, done.stderr[-2000:]
+    done = bench(out, "rollout", "scale=tiny", "model=baseline1", f"paths.data_dir={tmp_path / 'data'}")
     assert "trajectory-steps/s" in done.stdout and "solver" in done.stdout
     row = pd.read_csv(out / "bench" / "rollout.csv").iloc[0]
     assert (row["scene"], row["model"], row["steps"]) == ("plate", "baseline1", 30)
@@ -68,14 +47,8 @@ def test_rollout_benchmark_sets_the_model_beside_the_solver(tmp_path):
 
 def test_scaling_benchmark_fits_growth_exponents_over_mesh_sizes(tmp_path):
     out = tmp_path / "results"
-    done = subprocess.run(
-        [sys.executable, "-m", "src.bench", "scaling", "--results", str(out), "data=cloth", "--nodes", "40,153,600",
-         "--models", "piers", "--steps", "3", "--substeps", "2", "--repeats", "1"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-    )
-    assert done.returncode == 0, done.stderr[-2000:]
+    done = bench(out, "scaling", "data=cloth", "--nodes", "40,153,600", "--models", "piers", "--steps", "3",
+                 "--substeps", "2", "--repeats", "1")
     rows = pd.read_csv(out / "bench" / "scaling.csv")
     assert list(rows.method) == ["solver", "piers"] * 3
     nodes = rows[rows.method == "solver"].nodes.tolist()

@@ -26,8 +26,8 @@ def rmse_cell(row: dict[str, Any], horizon: int, unit: float) -> str:
 
 
 def cost_table(rows: list[dict[str, Any]], horizons: list[int], unit: float) -> pd.DataFrame:
-    def seconds(v: Any) -> str:
-        return "-" if v is None or (isinstance(v, float) and np.isnan(v)) else f"{v:.3g}"
+    def seconds(v: float | None) -> str:
+        return "-" if v is None else f"{v:.3g}"
 
     table = pd.DataFrame(
         {

@@ -4,9 +4,12 @@ A scene module provides ``VERSION`` (bumped when its output changes), ``SCHEMA``
 (the fields of its HDF5 files), ``plan_split(data_cfg, split) -> SplitPlan`` and
 ``solve_seconds(data_cfg, split, steps) -> float`` (the reference solver's time for
 the same trajectories, for the run-time columns of the reports). A scene with a solver
-also provides ``FORCING`` (the recorded field that drives its trajectories) and
+also provides ``FORCING`` (the recorded field that drives its trajectories),
 ``respond(data_cfg, forcing) -> displacement``, which replays given forcing on the
-discretisation ``data_cfg`` describes (``python -m src.cost``).
+discretisation ``data_cfg`` describes (``python -m src.cost``), and
+``energy_error(data_cfg, forcing)``, the replay's energy-balance violation or None
+(``python -m src.stability``). Mesh scenes add ``static_fields(model)`` and
+``substep_cost(data_cfg, batch, timed)`` for ``python -m src.bench scaling``.
 
 Every scene writes, besides its own fields, ``reference_position (N, D)``,
 ``boundary (N, D)`` (1 where a degree of freedom is prescribed), ``displacement
