@@ -6,8 +6,8 @@
 
 ``generate`` makes every split of a scene in a scratch folder (the cache is never
 used) and reports trajectory-steps per second. ``train`` times training iterations
-of a model at a scene's configuration and sets the achieved FLOP rate (FLOPs counted
-from the sizes of the layers each step runs) beside the fp32 matrix-multiply rate of
+of a model at a scene's configuration and sets the achieved FLOP rate (FLOPs of the
+dense matrix products each iteration runs, forward and backward) beside the fp32 matrix-multiply rate of
 the same machine, measured in the same run. ``rollout`` times a model's batched rollout
 of the test split beside the reference solver making the same steps.
 """
@@ -19,6 +19,7 @@ import json
 import sys
 import tempfile
 import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +27,7 @@ import pandas as pd
 import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig, OmegaConf, open_dict
+from torch.utils._python_dispatch import TorchDispatchMode
 
 from src import provenance
 from src.atomic import write_text
@@ -91,27 +93,55 @@ def matmul_rate(size: int = 2048, repeats: int = 10) -> float:
     return 2 * size**3 / best
 
 
-def count_flops(module: torch.nn.Module, run) -> int:
-    """Multiply-add FLOPs of every Linear and GRU call made by ``run()``, from the
-    layer sizes and the number of rows (and time steps) each call processes."""
-    total = 0
+class MatmulFlops(TorchDispatchMode):
+    """FLOPs of the dense matrix products run under it, forward and backward, from their
+    shapes (2 m k n each), and how often each product signature (operation, operand
+    shapes and strides) ran. Products with a sparse operand (the graphs' gathers and
+    sums) are data movement, not layer arithmetic, and are left out."""
 
-    def linear(mod, inputs, output):
-        nonlocal total
-        total += 2 * inputs[0].numel() // mod.in_features * mod.in_features * mod.out_features
+    PRODUCTS = {
+        torch.ops.aten.mm.default: lambda a, b: (a, b),
+        torch.ops.aten.addmm.default: lambda c, a, b, **_: (a, b),
+        torch.ops.aten.bmm.default: lambda a, b: (a, b),
+        torch.ops.aten.baddbmm.default: lambda c, a, b, **_: (a, b),
+    }
 
-    def gru(mod, inputs, output):
-        nonlocal total
-        rows_times_steps = inputs[0].numel() // mod.input_size
-        total += 2 * rows_times_steps * (mod.input_size + mod.hidden_size) * 3 * mod.hidden_size
+    def __init__(self) -> None:
+        super().__init__()
+        self.total = 0
+        self.signatures: Counter = Counter()
 
-    hooks = [m.register_forward_hook(linear) for m in module.modules() if isinstance(m, torch.nn.Linear)]
-    hooks += [m.register_forward_hook(gru) for m in module.modules() if isinstance(m, torch.nn.GRU)]
-    with torch.no_grad():
-        run()
-    for h in hooks:
-        h.remove()
-    return total
+    def __torch_dispatch__(self, func, types, args=(), kwargs=None):
+        kwargs = kwargs or {}
+        if func in self.PRODUCTS:
+            a, b = self.PRODUCTS[func](*args, **kwargs)
+            if a.layout == torch.strided and b.layout == torch.strided:
+                self.total += 2 * a.shape[:-1].numel() * a.shape[-1] * b.shape[-1]
+                operands = tuple((t.shape, t.stride(), t.dtype) for t in args if isinstance(t, torch.Tensor))
+                self.signatures[func, operands] += 1
+        return func(*args, **kwargs)
+
+    def products_alone_seconds(self, repeats: int = 3) -> float:
+        """Wall time of the recorded products replayed alone, on operands of the same
+        shapes and strides reused across calls (warm in cache): what the iteration would
+        take if everything but its products were free, an upper bound on its rate."""
+        calls = [
+            (func, [_strided_randn(*operand) for operand in operands], count)
+            for (func, operands), count in self.signatures.items()
+        ]
+
+        def replay() -> None:
+            for func, operands, count in calls:
+                for _ in range(count):
+                    func(*operands)
+
+        replay()
+        return best_seconds(replay, repeats=repeats)[0]
+
+
+def _strided_randn(shape: torch.Size, stride: tuple[int, ...], dtype: torch.dtype) -> torch.Tensor:
+    size = 1 + sum((n - 1) * d for n, d in zip(shape, stride)) if all(shape) else 0
+    return torch.randn(size, dtype=dtype).as_strided(shape, stride)
 
 
 def untrained_model(defaults: list[str], overrides: list[str], cfg: DictConfig | None = None):
@@ -135,13 +165,15 @@ def run_config(defaults: list[str], overrides: list[str]) -> DictConfig:
     return compose_config("run", [*defaults, "scale=default", "paths.output_dir=.", *overrides])
 
 
-def best_seconds(run, repeats: int = 3) -> float:
-    """The shortest wall time of ``repeats`` calls: shared machines are noisy."""
-    best = float("inf")
+def best_seconds(*runs, repeats: int = 3) -> list[float]:
+    """The shortest wall time of each of ``runs`` over ``repeats`` rounds, the runs taking
+    turns within a round: a shared machine's slow spells fall on all of them alike."""
+    best = [float("inf")] * len(runs)
     for _ in range(repeats):
-        start = time.perf_counter()
-        run()
-        best = min(best, time.perf_counter() - start)
+        for i, run in enumerate(runs):
+            start = time.perf_counter()
+            run()
+            best[i] = min(best[i], time.perf_counter() - start)
     return best
 
 
@@ -165,13 +197,17 @@ def bench_train(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
     window_steps = options.iterations * batch_size * window
     seconds = timing["seconds_per_iteration"] * options.iterations
     achieved = timing["flops_per_iteration"] * options.iterations / seconds
+    alone = timing["flops_per_iteration"] / timing["products_alone_seconds"]
+    share = timing["products_alone_seconds"] / timing["seconds_per_iteration"]
     print(
         f"train {cfg.model.name} on {cfg.data.name} ({cfg.scale.name} scale): batch "
         f"{batch_size} x window {window}, {options.iterations} iterations"
     )
     print(
         f"  {window_steps / seconds:,.0f} window-steps/s, {achieved / 1e9:.1f} GFLOP/s achieved; "
-        f"fp32 matmul {peak / 1e9:.1f} GFLOP/s; fraction {achieved / peak:.1%} (threads {torch.get_num_threads()})"
+        f"fp32 matmul {peak / 1e9:.1f} GFLOP/s; fraction {achieved / peak:.1%} (threads {torch.get_num_threads()})\n"
+        f"  the same products alone: {alone / 1e9:.1f} GFLOP/s ({alone / peak:.1%} of the peak), "
+        f"{share:.0%} of the iteration's time"
     )
     return pd.DataFrame(
         [
@@ -185,6 +221,8 @@ def bench_train(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
                 "gflops_achieved": round(achieved / 1e9, 2),
                 "gflops_matmul_peak": round(peak / 1e9, 2),
                 "fraction_of_peak": round(achieved / peak, 4),
+                "products_alone_fraction": round(alone / peak, 4),
+                "products_share_of_time": round(share, 4),
                 **provenance_columns("train", overrides),
             }
         ]
@@ -193,10 +231,9 @@ def bench_train(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
 
 def train_step_timing(module, dm, iterations: int, repeats: int = 3) -> dict[str, float]:
     """The best wall time per training iteration (forward, backward, Adam) on one batch,
-    its FLOPs (backward taken as twice the forward) and the batch's shape."""
+    the FLOPs of its matrix products and the batch's shape."""
     opt = torch.optim.Adam(module.parameters(), lr=1e-4)
     batch = next(iter(dm.train_dataloader()))
-    forward = count_flops(module.net, lambda: module.window_loss(batch, train=True))
 
     def step() -> None:
         loss = module.window_loss(batch, train=True)["loss"]
@@ -204,11 +241,13 @@ def train_step_timing(module, dm, iterations: int, repeats: int = 3) -> dict[str
         loss.backward()
         opt.step()
 
-    step()  # warm-up
-    seconds = best_seconds(lambda: [step() for _ in range(iterations)], repeats) / iterations
+    with MatmulFlops() as flops:
+        step()  # also the warm-up
+    [seconds] = best_seconds(lambda: [step() for _ in range(iterations)], repeats=repeats)
     return {
-        "seconds_per_iteration": seconds,
-        "flops_per_iteration": 3 * forward,
+        "seconds_per_iteration": seconds / iterations,
+        "products_alone_seconds": flops.products_alone_seconds(repeats),
+        "flops_per_iteration": flops.total,
         "batch": batch["displacement"].shape[0],
         "window": batch["displacement"].shape[1] - 3,
     }
@@ -217,7 +256,8 @@ def train_step_timing(module, dm, iterations: int, repeats: int = 3) -> dict[str
 def bench_rollout(overrides: list[str], options: argparse.Namespace) -> pd.DataFrame:
     """Simulated trajectory-steps per second of a model's batched rollout over the test
     split (the longest report horizon from step 2), beside the reference solver
-    integrating the same trajectories for the same steps. Weights do not change the cost,
+    integrating the same trajectories for the same steps, the two timed in turns (best of
+    three each). Weights do not change the cost,
     so an untrained model with the scene's statistics is timed."""
     from src.evaluate import rollout_windows
     from src.rollout import rollout
@@ -228,8 +268,13 @@ def bench_rollout(overrides: list[str], options: argparse.Namespace) -> pd.DataF
     horizon = max(int(h) for h in cfg.eval.horizons)
     windows = rollout_windows(dm.trajectories("test"), [2], horizon)
     trajectories = windows.displacement.shape[0]
-    seconds = best_seconds(lambda: rollout(module, windows, start=2, steps=horizon))
-    solver = scene_module(cfg.data.scene).solve_seconds(cfg.data, "test", horizon + 3)
+    solve = scene_module(cfg.data.scene).solve_seconds
+    solver_seconds: list[float] = []  # the solver times its own integration, its setup left out
+    seconds, _ = best_seconds(
+        lambda: rollout(module, windows, start=2, steps=horizon),
+        lambda: solver_seconds.append(solve(cfg.data, "test", horizon + 3)),
+    )
+    solver = min(solver_seconds)
     model_rate, solver_rate = trajectories * horizon / seconds, trajectories * (horizon + 3) / solver
     print(
         f"rollout {cfg.model.name} on {cfg.data.name} ({cfg.scale.name} scale): {trajectories} trajectories x "
@@ -322,7 +367,9 @@ def bench_scaling(overrides: list[str], options: argparse.Namespace) -> pd.DataF
                 module.eval()
                 windows = rollout_windows(dm.trajectories("test"), [2], horizon)
                 with torch.no_grad():
-                    run = best_seconds(lambda: rollout(module, windows, start=2, steps=horizon), options.repeats)
+                    [run] = best_seconds(
+                        lambda: rollout(module, windows, start=2, steps=horizon), repeats=options.repeats
+                    )
                 rows.append({
                     "method": model,
                     "nodes": nodes,

@@ -26,6 +26,8 @@ def test_train_benchmark_reports_throughput_against_the_matmul_peak(tmp_path):
     assert "window-steps/s" in done.stdout and "fraction" in done.stdout
     row = pd.read_csv(out / "bench" / "train.csv").iloc[0]
     assert row["gflops_matmul_peak"] > 0 and 0 < row["fraction_of_peak"] < 1.5
+    # the products replayed alone are part of the iteration: faster than all of it
+    assert 0 < row["products_share_of_time"] < 1 and row["products_alone_fraction"] > row["fraction_of_peak"]
 
 
 def test_generate_benchmark_reports_the_rate(tmp_path):
@@ -72,3 +74,20 @@ def test_matrix_free_highest_frequency_and_substeps_match_the_dense_analysis():
     assert omega == pytest.approx(dense.frequencies.max(), rel=1e-6)
     seconds, substeps = plate.substep_cost(data, batch=2, timed=2)
     assert seconds > 0 and substeps == dense.substeps
+
+
+def test_flops_are_counted_from_dense_products_only():
+    import torch
+
+    from src.bench import MatmulFlops
+    from src.models.incidence import EdgeIndex
+
+    layer = torch.nn.Linear(8, 16)
+    x = torch.randn(10, 8, requires_grad=True)
+    with MatmulFlops() as flops:
+        layer(x).sum().backward()
+    assert flops.total == 3 * 2 * 10 * 8 * 16  # forward, input and weight gradients
+    edges = EdgeIndex(torch.tensor([0, 1, 2]), torch.tensor([1, 2, 0]), 3)
+    with MatmulFlops() as flops:
+        edges.aggregate(torch.randn(4, 3, 5, requires_grad=True)).sum().backward()
+    assert flops.total == 0

@@ -6,6 +6,7 @@ import pytest
 import torch
 
 from src.models.graph_inputs import StepInputs, select_step
+from src.models.incidence import EdgeIndex
 from src.models.mpnn import EncodeProcessDecode
 from src.models.piers import Piers
 
@@ -18,7 +19,7 @@ def inputs(b: int, w: int) -> StepInputs:
     g = torch.Generator().manual_seed(0)
     return StepInputs(
         torch.randn(b, w, N, 9, generator=g), torch.randn(b, w, N, 3, generator=g),
-        torch.randn(b, w, E, 6, generator=g), torch.randn(b, w, 2, generator=g), SENDERS, RECEIVERS,
+        torch.randn(b, w, E, 6, generator=g), torch.randn(b, w, 2, generator=g), EdgeIndex(SENDERS, RECEIVERS, N),
     )
 
 
@@ -76,3 +77,26 @@ def test_the_edge_gru_matches_the_library_gru_in_values_and_gradients(steps):
         results.append([out, last, x.grad, h0.grad, *(p.grad for p in gru.parameters())])
     for mine, library in zip(*results):
         torch.testing.assert_close(mine, library, rtol=1e-12, atol=1e-12)
+
+
+def test_piers_step_equals_the_plain_concatenated_gru_input():
+    """The step's GRU gates, built from parts (edge share once, node shares at the nodes),
+    equal the library GRU on the concatenated edge and end-node inputs (Eq. 9)."""
+    torch.manual_seed(0)
+    net = Piers(9, 3, 6, 2, 3, hidden_size=6, node_size=9, width=32, layers=2, message_passing=3).double()
+    x = inputs(2, 1)
+    x = StepInputs(*(t[:, 0].double() for t in (x.node, x.force, x.edge, x.globals)), x.edges)
+    h0 = torch.randn(2, E, 6, dtype=torch.float64)
+
+    def plain(x, h):
+        z = net.encode(x.node)
+        for _ in range(net.message_passing):
+            gru_in = torch.cat([x.edge, z[:, SENDERS], z[:, RECEIVERS]], -1).reshape(2 * E, 1, -1)
+            h = torch.nn.GRU.forward(net.gru, gru_in, h.reshape(1, 2 * E, -1))[0].reshape(2, E, -1)
+            summed = torch.zeros(2, N, 6, dtype=h.dtype).index_add(1, RECEIVERS, h)
+            glob = x.globals[:, None].expand(2, N, 2)
+            z = net.node_update(torch.cat([z, x.force, summed, glob], -1))
+        return net.decoder(z), h
+
+    for mine, reference in zip(net.step(x, h0), plain(x, h0)):
+        torch.testing.assert_close(mine, reference, rtol=1e-10, atol=1e-12)

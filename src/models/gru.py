@@ -28,10 +28,15 @@ class EdgeGRU(nn.GRU):
         and the last ``(1, R, hidden)``, as ``torch.nn.GRU``."""
         if x.shape[1] != 1:
             return super().forward(x, h0)
-        size, h = self.hidden_size, h0[0]
-        gi = torch.addmm(self.bias_ih_l0, x[:, 0], self.weight_ih_l0.t())
-        gh = torch.addmm(self.bias_hh_l0, h, self.weight_hh_l0.t())
-        reset_update = torch.sigmoid(gi[:, : 2 * size] + gh[:, : 2 * size])
-        candidate = torch.tanh(gi[:, 2 * size :] + reset_update[:, :size] * gh[:, 2 * size :])
-        h = torch.lerp(candidate, h, reset_update[:, size:])  # (1 - z) n + z h
+        h = self.cell(torch.addmm(self.bias_ih_l0, x[:, 0], self.weight_ih_l0.t()), h0[0])
         return h[:, None], h[None]
+
+    def cell(self, input_gates: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
+        """One step from the input's share of the gates, ``x W_ih^T + b_ih (..., 3 hidden)``,
+        and the state ``h (..., hidden)``: callers that build the input share from parts
+        (Piers projects node states before gathering them to edges) skip the concatenation."""
+        size = self.hidden_size
+        gh = (h @ self.weight_hh_l0.t()).add_(self.bias_hh_l0)
+        reset_update = torch.sigmoid(input_gates[..., : 2 * size] + gh[..., : 2 * size])
+        candidate = torch.tanh(input_gates[..., 2 * size :] + reset_update[..., :size] * gh[..., 2 * size :])
+        return torch.lerp(candidate, h, reset_update[..., size:])  # (1 - z) n + z h

@@ -11,7 +11,7 @@ def mlp(inputs: int, width: int, layers: int, outputs: int, layer_norm: bool = F
     sizes = [inputs] + [width] * layers
     modules: list[nn.Module] = []
     for a, b in zip(sizes[:-1], sizes[1:]):
-        modules += [nn.Linear(a, b), nn.ReLU()]
+        modules += [nn.Linear(a, b), nn.ReLU(inplace=True)]  # in place: no second activation-sized buffer
     modules.append(nn.Linear(sizes[-1], outputs))
     if layer_norm:
         modules.append(nn.LayerNorm(outputs))

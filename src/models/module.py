@@ -29,6 +29,7 @@ from src.graphs.statistics import Statistics
 from src.kinematics import acceleration
 from src.metrics import rmse
 from src.models.graph_inputs import StepInputs
+from src.models.incidence import EdgeIndex
 from src.models.normalization import Normalizer
 from src.rollout import rollout
 
@@ -97,11 +98,20 @@ class SimulatorModule(L.LightningModule):
         # Training noise std per degree of freedom: noise.std x the std of one step's
         # displacement change in the training data.
         self.register_buffer("noise_scale", torch.zeros(spec.OUTPUT_SIZE, dtype=torch.float64))
-        self.graph = None
+        self.graph = None  # set by attach; also builds self.edges
         self.train_seconds = 0.0  # wall time of training, summed over resumed segments
         self._segment_start: float | None = None
 
     # --- data -> standardised inputs -------------------------------------------------
+
+    @property
+    def graph(self):
+        return self._graph
+
+    @graph.setter
+    def graph(self, graph) -> None:
+        self._graph = graph
+        self.edges = None if graph is None else EdgeIndex(graph.senders, graph.receivers, graph.n_nodes)
 
     def attach(self, graph, statistics: Statistics | None = None) -> None:
         """Give the module its scene's graph, and fit the normalisers when training
@@ -146,7 +156,7 @@ class SimulatorModule(L.LightningModule):
             return self.norm[group](x)
 
         return StepInputs(
-            assemble("node"), assemble("force"), assemble("edge"), assemble("globals"), g.senders, g.receivers
+            assemble("node"), assemble("force"), assemble("edge"), assemble("globals"), self.edges
         )
 
     def initial_hidden(self, internal_force: torch.Tensor | None, batch: int) -> torch.Tensor:

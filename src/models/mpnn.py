@@ -12,7 +12,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from src.models.graph_inputs import StepInputs, aggregate, flatten_time
+from src.models.graph_inputs import StepInputs, flatten_time
 from src.models.mlp import mlp
 
 
@@ -48,8 +48,8 @@ class EncodeProcessDecode(nn.Module):
         v = self.node_encoder(torch.cat([x.node, x.force, glob], dim=-1))
         e = self.edge_encoder(x.edge)
         for edge_block, node_block in zip(self.edge_blocks, self.node_blocks):
-            e = e + edge_block(torch.cat([e, v[:, x.senders], v[:, x.receivers]], dim=-1))
-            v = v + node_block(torch.cat([v, aggregate(e, x.receivers, n)], dim=-1))
+            e = e + edge_block(torch.cat([e, x.edges.gather(v, "senders"), x.edges.gather(v, "receivers")], dim=-1))
+            v = v + node_block(torch.cat([v, x.edges.aggregate(e)], dim=-1))
         return self.decoder(v), hidden
 
     def unroll(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

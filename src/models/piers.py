@@ -21,7 +21,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from src.models.graph_inputs import StepInputs, aggregate, select_step
+from src.models.graph_inputs import StepInputs, select_step
 from src.models.gru import EdgeGRU
 from src.models.mlp import mlp
 
@@ -48,14 +48,23 @@ class Piers(nn.Module):
         self.node_update = mlp(node_size + force_in + hidden_size + global_in, width, layers, node_size)
         self.decoder = mlp(node_size, width, layers, out)
         self.hidden_size = hidden_size
+        self.node_size = node_size
         self.message_passing = message_passing
 
     def step(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """One time step: ``hidden (B, E, hidden_size)`` -> accelerations, new hidden."""
+        """One time step: ``hidden (B, E, hidden_size)`` -> accelerations, new hidden.
+
+        The GRU input's linear map is applied in parts: the edge input's share once per
+        time step, and the node states' shares at the nodes (N rows, not E), then moved
+        to the edges by one gather; the same gates as the concatenated input's."""
+        edge_w, ends_w = self.gru.weight_ih_l0.split([x.edge.shape[-1], 2 * self.node_size], dim=1)
+        ends_w = torch.cat(ends_w.split(self.node_size, dim=1))  # (sender; receiver) x 3 hidden rows
+        edge_gates = torch.matmul(x.edge, edge_w.t()).add_(self.gru.bias_ih_l0)
         z = self.encode(x.node)
         for _ in range(self.message_passing):
-            hidden = self._edge_update(x.edge[:, None], z[:, None], hidden, x)[:, 0]
-            z = self._node_update(z, x.force, x.globals, hidden, x)
+            ends = torch.matmul(z, ends_w.t()).unflatten(-1, (2, -1))  # (B, N, 2, 3 hidden)
+            hidden = self.gru.cell(edge_gates + x.edges.from_ends(ends), hidden)
+            z = self._node_update(x, z, hidden)
         return self.decoder(z), hidden
 
     def unroll(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -67,22 +76,23 @@ class Piers(nn.Module):
                 steps.append(accel)
             return torch.stack(steps, 1), hidden
         z = self.encode(x.node)
-        sequence = self._edge_update(x.edge, z, hidden, x)  # (B, W, E, hidden)
-        z = self._node_update(z, x.force, x.globals, sequence, x)
+        sequence = self._edge_sequence(x, z, hidden)  # (B, W, E, hidden)
+        z = self._node_update(x, z, sequence)
         return self.decoder(z), sequence[:, -1]
 
-    def _edge_update(self, edge, z, hidden, x: StepInputs) -> torch.Tensor:
-        """Eq. 9 over ``(B, W, E, .)`` inputs: the hidden state of every edge after each
-        step, ``(B, W, E, hidden)``, starting from ``hidden (B, E, hidden)``."""
-        b, w, e = edge.shape[:3]
-        gru_in = torch.cat([edge, z[:, :, x.senders], z[:, :, x.receivers]], dim=-1)
+    def _edge_sequence(self, x: StepInputs, z: torch.Tensor, hidden: torch.Tensor) -> torch.Tensor:
+        """Eq. 9 over a window, ``(B, W, E, .)`` inputs, by the library GRU's time loop: the
+        hidden state of every edge after each step, ``(B, W, E, hidden)``, starting from
+        ``hidden (B, E, hidden)``."""
+        b, w, e = x.edge.shape[:3]
+        gru_in = torch.cat([x.edge, x.edges.gather(z, "senders"), x.edges.gather(z, "receivers")], dim=-1)
         gru_in = gru_in.transpose(1, 2).reshape(b * e, w, -1)
         out, _ = self.gru(gru_in, hidden.reshape(1, b * e, -1))
         return out.reshape(b, e, w, -1).transpose(1, 2)
 
-    def _node_update(self, z, force, globals_, hidden, x: StepInputs) -> torch.Tensor:
+    def _node_update(self, x: StepInputs, z: torch.Tensor, hidden: torch.Tensor) -> torch.Tensor:
         """Eq. 10: the new node state from the old, the loads, the summed messages and
         the global attributes; works with or without a time axis."""
-        summed = aggregate(hidden, x.receivers, z.shape[-2])
-        glob = globals_[..., None, :].expand(*z.shape[:-1], globals_.shape[-1])
-        return self.node_update(torch.cat([z, force, summed, glob], dim=-1))
+        summed = x.edges.aggregate(hidden)
+        glob = x.globals[..., None, :].expand(*z.shape[:-1], x.globals.shape[-1])
+        return self.node_update(torch.cat([z, x.force, summed, glob], dim=-1))

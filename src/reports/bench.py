@@ -14,6 +14,7 @@ from src.atomic import write_text
 from src.reports.plotting import plt, save_png
 
 TARGETS = provenance.ROOT / "conf" / "bench.yaml"
+ALONE = ["products_alone_fraction", "products_share_of_time"]  # train: where the time goes
 SLACK = 0.05  # a fitted exponent this far above its target still meets it (timing noise)
 
 
@@ -57,9 +58,12 @@ def write_bench_summary(bench_dir: Path) -> Path:
         t = t.assign(target=[f"{_meets(f >= goal)} {goal:.0%}" if m == "piers" else ""
                              for m, f in zip(t.model, t.fraction_of_peak)])
         cols = ["scene", "scale", "model", "batch", "window", "window_steps_per_s", "gflops_achieved",
-                "gflops_matmul_peak", "fraction_of_peak", "target", "date"]
-        lines += _section("Training throughput (`train`)", t[cols], ["FLOPs counted from the layer sizes; "
-                          "backward taken as twice the forward pass; peak = fp32 matmul of the same run."])
+                "gflops_matmul_peak", "fraction_of_peak", "target", *ALONE, "date"]
+        lines += _section("Training throughput (`train`)", t[cols], ["FLOPs of the dense matrix products "
+                          "an iteration runs (forward and backward), from their shapes; peak = fp32 matmul of the "
+                          "same run. products_alone_fraction: the same products replayed alone (operands warm in "
+                          "cache), an upper bound on the fraction; products_share_of_time: their share of the "
+                          "iteration's wall time, the rest being element-wise work, gathers, autograd and Adam."])
     if "rollout" in read:
         r = read["rollout"]
         goal = float(targets.rollout_speedup)
