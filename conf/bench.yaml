@@ -1,6 +1,9 @@
 # What results/bench/README.md holds the benchmarks' figures against (issue targets).
 targets:
-  train_fraction_of_peak: 0.5    # training FLOP rate / fp32 matmul rate (Piers, plate and beam)
+  train_fraction_of_peak:        # Piers' training FLOP rate / fp32 matmul rate, per scene
+    elastic_beam: [0.5]          # performance issue
+    plate: [0.3, 0.5]            # mesh-scene issue; performance issue
+    cloth: [0.3]                 # mesh-scene issue
   rollout_speedup: 10.0          # fastest model's trajectory-steps/s / the solver's (plate, cloth)
   scaling_exponent: 1.0          # learned-model cost per step ~ nodes^exponent, at most this
   generate_seconds:              # data generation, per scene and scale

@@ -84,7 +84,7 @@ class BeamGraph:
 
     def _chord(self, displacement: torch.Tensor) -> torch.Tensor:
         pos = self.reference.to(displacement.dtype) + displacement[..., :2]
-        vec = pos[..., self.receivers, :] - pos[..., self.senders, :]
+        vec = pos.index_select(-2, self.receivers) - pos.index_select(-2, self.senders)
         length = torch.linalg.norm(vec, dim=-1, keepdim=True)
         return torch.cat([vec / length, length - self.rest_length.to(displacement.dtype)[:, None]], dim=-1)
 

@@ -81,7 +81,7 @@ class MeshGraph:
 
     def _world(self, displacement: torch.Tensor) -> torch.Tensor:
         pos = self.reference.to(displacement.dtype) + displacement
-        return self._with_norm(pos[..., self.receivers, :] - pos[..., self.senders, :])
+        return self._with_norm(pos.index_select(-2, self.receivers) - pos.index_select(-2, self.senders))
 
     @staticmethod
     def _with_norm(vec: torch.Tensor) -> torch.Tensor:

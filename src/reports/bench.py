@@ -54,9 +54,9 @@ def write_bench_summary(bench_dir: Path) -> Path:
     read = {p.stem: pd.read_csv(p) for p in sorted(bench_dir.glob("*.csv"))}
     if "train" in read:
         t = read["train"]
-        goal = float(targets.train_fraction_of_peak)
-        t = t.assign(target=[f"{_meets(f >= goal)} {goal:.0%}" if m == "piers" else ""
-                             for m, f in zip(t.model, t.fraction_of_peak)])
+        goals = targets.train_fraction_of_peak
+        t = t.assign(target=[", ".join(f"{_meets(f >= g)} {g:.0%}" for g in goals.get(s, [])) if m == "piers" else ""
+                             for s, m, f in zip(t.scene, t.model, t.fraction_of_peak)])
         cols = ["scene", "scale", "model", "batch", "window", "window_steps_per_s", "gflops_achieved",
                 "gflops_matmul_peak", "fraction_of_peak", "target", *ALONE, "date"]
         lines += _section("Training throughput (`train`)", t[cols], ["FLOPs of the dense matrix products "
