@@ -44,6 +44,14 @@ class SplitPlan:
     attrs: dict[str, Any]
     chunks: Iterable[tuple[int, dict[str, np.ndarray]]]
 
+    def solve_seconds(self) -> float:
+        """Wall time of producing every chunk without writing it: the solver's integration,
+        the setup done when the plan was made left out. Consumes the chunks."""
+        begin = time.perf_counter()
+        for _ in self.chunks:
+            pass
+        return time.perf_counter() - begin
+
 
 @dataclass
 class TrajectorySet:

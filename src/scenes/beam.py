@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import math
-import time
 from dataclasses import dataclass
 from typing import Any, Iterator
 
@@ -285,12 +284,7 @@ def energy_error(data: Any, forcing: np.ndarray) -> float | None:
 def solve_seconds(data: Any, split: str, steps: int) -> float:
     """Wall time of the solver integrating a split's trajectories for ``steps`` steps,
     batched as in generation; setup (modal analysis, equilibrium) is not counted."""
-    short = OmegaConf.merge(data, {"steps": steps})
-    plan = plan_split(short, split)
-    begin = time.perf_counter()
-    for _ in plan.chunks:
-        pass
-    return time.perf_counter() - begin
+    return plan_split(OmegaConf.merge(data, {"steps": steps}), split).solve_seconds()
 
 
 def _residual_plastic_strain(state: ElementState) -> np.ndarray:

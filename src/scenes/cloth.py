@@ -262,12 +262,7 @@ def substep_cost(data: Any, batch: int, timed: int) -> tuple[float, int]:
 def solve_seconds(data: Any, split: str, steps: int) -> float:
     """Wall time of the solver integrating a split's trajectories for ``steps`` steps,
     batched as in generation; setup (the highest frequency) is not counted."""
-    short = OmegaConf.merge(data, {"steps": steps})
-    plan = plan_split(short, split)
-    begin = time.perf_counter()
-    for _ in plan.chunks:
-        pass
-    return time.perf_counter() - begin
+    return plan_split(OmegaConf.merge(data, {"steps": steps}), split).solve_seconds()
 
 
 def _vector(value: Any, label: str) -> np.ndarray:
