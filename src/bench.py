@@ -7,8 +7,9 @@
 ``generate`` makes every split of a scene in a scratch folder (the cache is never
 used) and reports trajectory-steps per second. ``train`` times training iterations
 of a model at a scene's configuration and sets the achieved FLOP rate (FLOPs of the
-dense matrix products each iteration runs, forward and backward) beside the fp32 matrix-multiply rate of
-the same machine, measured in the same run. ``rollout`` times a model's batched rollout
+dense matrix products each iteration runs, forward and backward) beside the fp32
+matrix-multiply rate of the same machine, measured in the same run, and the rate the
+same products reach alone. ``rollout`` times a model's batched rollout
 of the test split beside the reference solver making the same steps.
 """
 

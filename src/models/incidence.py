@@ -3,12 +3,14 @@
 A message-passing step moves values between a graph's nodes and its directed edges
 several times. Indexing does this with ``index_select`` / ``index_add_`` along the
 node axis of ``(..., N, C)`` tensors, which on the CPU is slow for the few channels
-these networks move (5-10 x slower than the product below, and its backward slower
-still). Here the leading axes are flattened into one block-diagonal graph and the move
-is one product with a fixed 0/1 matrix in CSR form; the backward pass is the product
-with its transpose, kept beside it. The matrices are built once per number of graphs
-and dtype. ``tests/test_incidence.py`` checks every move against plain indexing in
-values and gradients.
+these networks move (2-10 x slower than the product below on the plate, and its
+backward slower still). Here the leading axes are flattened into one block-diagonal
+graph and the move is one product with a fixed 0/1 matrix in CSR form; the backward
+pass is the product with its transpose, kept beside it. The matrices are built once per
+number of graphs and dtype. On tiny graphs (the beams' 11 nodes) the product's fixed
+cost of about 10 us makes it slower than indexing; there every call is cheap anyway.
+``tests/test_incidence.py`` checks every move against plain indexing in values and
+gradients.
 """
 
 from __future__ import annotations
@@ -64,14 +66,11 @@ class EdgeIndex:
         key = (move, graphs, like.dtype, like.device)
         if key not in self._cache:
             cols, width = self._moves[move]
-            cols = cols.to(like.device)
-            offsets = torch.arange(graphs, device=like.device)
-            rows = (offsets[:, None] * self.n_edges + torch.arange(self.n_edges, device=like.device)).repeat_interleave(
-                cols.shape[1], -1
-            )
-            cols = (offsets[:, None, None] * width + cols[None]).reshape(graphs, -1)
+            graph = torch.arange(graphs, device=like.device)[:, None, None]
+            edge = torch.arange(self.n_edges, device=like.device)[None, :, None]
+            rows = (graph * self.n_edges + edge).expand(graphs, self.n_edges, cols.shape[1]).reshape(-1)
+            cols = (graph * width + cols.to(like.device)[None]).reshape(-1)
             shape = (graphs * self.n_edges, graphs * width)
-            rows, cols = rows.reshape(-1), cols.reshape(-1)
             self._cache[key] = (
                 _csr(rows, cols, shape, like.dtype),
                 _csr(cols, rows, shape[::-1], like.dtype),
