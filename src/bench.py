@@ -22,6 +22,7 @@ import tempfile
 import time
 from collections import Counter
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -195,17 +196,17 @@ def bench_train(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
     timing = train_step_timing(module, dm, options.iterations)
     peak = max(peak, matmul_rate())
     batch_size, window = timing["batch"], timing["window"]
-    window_steps = options.iterations * batch_size * window
-    seconds = timing["seconds_per_iteration"] * options.iterations
-    achieved = timing["flops_per_iteration"] * options.iterations / seconds
-    alone = timing["flops_per_iteration"] / timing["products_alone_seconds"]
-    share = timing["products_alone_seconds"] / timing["seconds_per_iteration"]
+    per_iteration = timing["seconds_per_iteration"]
+    products_alone = timing["products"].products_alone_seconds()
+    achieved = timing["products"].total / per_iteration
+    alone = timing["products"].total / products_alone
+    share = products_alone / per_iteration
     print(
         f"train {cfg.model.name} on {cfg.data.name} ({cfg.scale.name} scale): batch "
         f"{batch_size} x window {window}, {options.iterations} iterations"
     )
     print(
-        f"  {window_steps / seconds:,.0f} window-steps/s, {achieved / 1e9:.1f} GFLOP/s achieved; "
+        f"  {batch_size * window / per_iteration:,.0f} window-steps/s, {achieved / 1e9:.1f} GFLOP/s achieved; "
         f"fp32 matmul {peak / 1e9:.1f} GFLOP/s; fraction {achieved / peak:.1%} (threads {torch.get_num_threads()})\n"
         f"  the same products alone: {alone / 1e9:.1f} GFLOP/s ({alone / peak:.1%} of the peak), "
         f"{share:.0%} of the iteration's time"
@@ -218,7 +219,7 @@ def bench_train(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
                 "model": cfg.model.name,
                 "batch": batch_size,
                 "window": window,
-                "window_steps_per_s": round(window_steps / seconds),
+                "window_steps_per_s": round(batch_size * window / per_iteration),
                 "gflops_achieved": round(achieved / 1e9, 2),
                 "gflops_matmul_peak": round(peak / 1e9, 2),
                 "fraction_of_peak": round(achieved / peak, 4),
@@ -230,9 +231,9 @@ def bench_train(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
     )
 
 
-def train_step_timing(module, dm, iterations: int, repeats: int = 3) -> dict[str, float]:
+def train_step_timing(module, dm, iterations: int, repeats: int = 3) -> dict[str, Any]:
     """The best wall time per training iteration (forward, backward, Adam) on one batch,
-    the FLOPs of its matrix products and the batch's shape."""
+    the matrix products one iteration runs (``MatmulFlops``) and the batch's shape."""
     opt = torch.optim.Adam(module.parameters(), lr=1e-4)
     batch = next(iter(dm.train_dataloader()))
 
@@ -247,8 +248,7 @@ def train_step_timing(module, dm, iterations: int, repeats: int = 3) -> dict[str
     [seconds] = best_seconds(lambda: [step() for _ in range(iterations)], repeats=repeats)
     return {
         "seconds_per_iteration": seconds / iterations,
-        "products_alone_seconds": flops.products_alone_seconds(repeats),
-        "flops_per_iteration": flops.total,
+        "products": flops,
         "batch": batch["displacement"].shape[0],
         "window": batch["displacement"].shape[1] - 3,
     }
