@@ -11,6 +11,10 @@ dense matrix products each iteration runs, forward and backward) beside the fp32
 matrix-multiply rate of the same machine, measured in the same run, and the rate the
 same products reach alone. ``rollout`` times a model's batched rollout
 of the test split beside the reference solver making the same steps.
+
+``--device cuda`` runs the models' benchmarks (train, rollout, scaling) on the GPU, the
+peak being that GPU's fp32 matrix-multiply rate; the solver stays on the CPU, where
+it runs. Rows are kept per device.
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ from src import provenance
 from src.atomic import write_text
 from src.cli import user_errors
 from src.data.store import ensure_split
+from src.errors import ConfigError
 from src.reports.bench import write_bench_summary
 
 CONF = provenance.ROOT / "conf"
@@ -84,14 +89,29 @@ def bench_generate(overrides: list[str], options: argparse.Namespace) -> pd.Data
     )
 
 
-def matmul_rate(size: int = 2048, repeats: int = 10) -> float:
-    """Best fp32 matrix-multiply rate in FLOP/s: the practical peak of this machine."""
-    a, b = torch.randn(size, size), torch.randn(size, size)
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        a @ b
-        best = min(best, time.perf_counter() - start)
+def bench_device(name: str) -> torch.device:
+    try:
+        device = torch.device(name)
+    except RuntimeError:
+        device = None
+    if device is None or device.type not in ("cpu", "cuda"):
+        raise ConfigError(f"--device {name}: the benchmarks run on cpu or cuda (cuda:<index> for one of several)")
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise ConfigError(f"--device {name}: this torch ({torch.__version__}) sees no CUDA device")
+    return device
+
+
+def device_name(device: torch.device) -> str:
+    return torch.cuda.get_device_name(device) if device.type == "cuda" else "cpu"
+
+
+def matmul_rate(device: torch.device, size: int = 2048, repeats: int = 10) -> float:
+    """Best fp32 matrix-multiply rate in FLOP/s: the practical peak of the device (a
+    GPU's true fp32 rate: TF32 is off, torch's default, and so are the models' products)."""
+    if device.type == "cuda":
+        size *= 4  # a GPU needs far larger products to reach its rate
+    a, b = torch.randn(size, size, device=device), torch.randn(size, size, device=device)
+    [best] = best_seconds(lambda: a @ b, repeats=repeats, device=device)
     return 2 * size**3 / best
 
 
@@ -123,12 +143,12 @@ class MatmulFlops(TorchDispatchMode):
                 self.signatures[func, operands] += 1
         return func(*args, **kwargs)
 
-    def products_alone_seconds(self, repeats: int = 3) -> float:
+    def products_alone_seconds(self, device: torch.device, repeats: int = 3) -> float:
         """Wall time of the recorded products replayed alone, on operands of the same
         shapes and strides reused across calls (warm in cache): what the iteration would
         take if everything but its products were free, an upper bound on its rate."""
         calls = [
-            (func, [_strided_randn(*operand) for operand in operands], count)
+            (func, [_strided_randn(*operand, device) for operand in operands], count)
             for (func, operands), count in self.signatures.items()
         ]
 
@@ -138,17 +158,17 @@ class MatmulFlops(TorchDispatchMode):
                     func(*operands)
 
         replay()
-        return best_seconds(replay, repeats=repeats)[0]
+        return best_seconds(replay, repeats=repeats, device=device)[0]
 
 
-def _strided_randn(shape: torch.Size, stride: tuple[int, ...], dtype: torch.dtype) -> torch.Tensor:
+def _strided_randn(shape: torch.Size, stride: tuple[int, ...], dtype: torch.dtype, device: torch.device):
     size = 1 + sum((n - 1) * d for n, d in zip(shape, stride)) if all(shape) else 0
-    return torch.randn(size, dtype=dtype).as_strided(shape, stride)
+    return torch.randn(size, dtype=dtype, device=device).as_strided(shape, stride)
 
 
-def untrained_model(defaults: list[str], overrides: list[str], cfg: DictConfig | None = None):
-    """A run config, its data module and an untrained model with the scene's statistics:
-    weights do not change what a step costs. ``cfg`` replaces the composed config."""
+def untrained_model(defaults: list[str], overrides: list[str], device: torch.device, cfg: DictConfig | None = None):
+    """A run config, its data module and an untrained model with the scene's statistics
+    on ``device``: weights do not change what a step costs. ``cfg`` replaces the composed config."""
     from src.data.datamodule import TrajectoryDataModule
     from src.run import build_module
 
@@ -160,44 +180,54 @@ def untrained_model(defaults: list[str], overrides: list[str], cfg: DictConfig |
     dm.setup()
     module = build_module(cfg, dm)
     module.attach(dm.graph, dm.statistics)
-    return cfg, dm, module
+    return cfg, dm, module.to(device)
 
 
 def run_config(defaults: list[str], overrides: list[str]) -> DictConfig:
     return compose_config("run", [*defaults, "scale=default", "paths.output_dir=.", *overrides])
 
 
-def best_seconds(*runs, repeats: int = 3) -> list[float]:
+def best_seconds(*runs, repeats: int = 3, device: torch.device | None = None) -> list[float]:
     """The shortest wall time of each of ``runs`` over ``repeats`` rounds, the runs taking
-    turns within a round: a shared machine's slow spells fall on all of them alike."""
+    turns within a round: a shared machine's slow spells fall on all of them alike. On a
+    GPU each time includes the work the run queued."""
+    wait = torch.cuda.synchronize if device is not None and device.type == "cuda" else lambda: None
     best = [float("inf")] * len(runs)
     for _ in range(repeats):
         for i, run in enumerate(runs):
+            wait()
             start = time.perf_counter()
             run()
+            wait()
             best[i] = min(best[i], time.perf_counter() - start)
     return best
 
 
-def provenance_columns(bench: str, overrides: list[str]) -> dict[str, object]:
+def provenance_columns(bench: str, overrides: list[str], device: torch.device) -> dict[str, object]:
     return {
+        "device": device_name(device),
         "threads": torch.get_num_threads(),
         "torch": torch.__version__,
-        "command": f"python -m src.bench {bench} " + " ".join(overrides),
+        "command": f"python -m src.bench {bench} " + " ".join([*overrides, *_device_flag(device)]),
         "commit": provenance.git_commit(),
         "machine": provenance.machine(),
         "date": provenance.now(),
     }
 
 
+def _device_flag(device: torch.device) -> list[str]:
+    return [] if device.type == "cpu" else [f"--device {device}"]
+
+
 def bench_train(overrides: list[str], options: argparse.Namespace) -> pd.DataFrame:
-    cfg, dm, module = untrained_model(["model=piers", "data=elastic_beam"], overrides)
-    peak = matmul_rate()
+    device = options.device
+    cfg, dm, module = untrained_model(["model=piers", "data=elastic_beam"], overrides, device)
+    peak = matmul_rate(device)
     timing = train_step_timing(module, dm, options.iterations)
-    peak = max(peak, matmul_rate())
+    peak = max(peak, matmul_rate(device))
     batch_size, window = timing["batch"], timing["window"]
     per_iteration = timing["seconds_per_iteration"]
-    products_alone = timing["products"].products_alone_seconds()
+    products_alone = timing["products"].products_alone_seconds(device)
     achieved = timing["products"].total / per_iteration
     alone = timing["products"].total / products_alone
     share = products_alone / per_iteration
@@ -207,7 +237,7 @@ def bench_train(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
     )
     print(
         f"  {batch_size * window / per_iteration:,.0f} window-steps/s, {achieved / 1e9:.1f} GFLOP/s achieved; "
-        f"fp32 matmul {peak / 1e9:.1f} GFLOP/s; fraction {achieved / peak:.1%} (threads {torch.get_num_threads()})\n"
+        f"fp32 matmul {peak / 1e9:.1f} GFLOP/s; fraction {achieved / peak:.1%} ({_where(device)})\n"
         f"  the same products alone: {alone / 1e9:.1f} GFLOP/s ({alone / peak:.1%} of the peak), "
         f"{share:.0%} of the iteration's time"
     )
@@ -225,7 +255,7 @@ def bench_train(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
                 "fraction_of_peak": round(achieved / peak, 4),
                 "products_alone_fraction": round(alone / peak, 4),
                 "products_share_of_time": round(share, 4),
-                **provenance_columns("train", overrides),
+                **provenance_columns("train", overrides, device),
             }
         ]
     )
@@ -235,7 +265,7 @@ def train_step_timing(module, dm, iterations: int, repeats: int = 3) -> dict[str
     """The best wall time per training iteration (forward, backward, Adam) on one batch,
     the matrix products one iteration runs (``MatmulFlops``) and the batch's shape."""
     opt = torch.optim.Adam(module.parameters(), lr=1e-4)
-    batch = next(iter(dm.train_dataloader()))
+    batch = {k: v.to(module.device) for k, v in next(iter(dm.train_dataloader())).items()}
 
     def step() -> None:
         loss = module.window_loss(batch, train=True)["loss"]
@@ -245,7 +275,7 @@ def train_step_timing(module, dm, iterations: int, repeats: int = 3) -> dict[str
 
     with MatmulFlops() as flops:
         step()  # also the warm-up
-    [seconds] = best_seconds(lambda: [step() for _ in range(iterations)], repeats=repeats)
+    [seconds] = best_seconds(lambda: [step() for _ in range(iterations)], repeats=repeats, device=module.device)
     return {
         "seconds_per_iteration": seconds / iterations,
         "products": flops,
@@ -264,23 +294,25 @@ def bench_rollout(overrides: list[str], options: argparse.Namespace) -> pd.DataF
     from src.rollout import rollout
     from src.scenes import scene_module
 
-    cfg, dm, module = untrained_model(["model=piers", "data=plate"], overrides)
+    device = options.device
+    cfg, dm, module = untrained_model(["model=piers", "data=plate"], overrides, device)
     module.eval()
     horizon = max(int(h) for h in cfg.eval.horizons)
-    windows = rollout_windows(dm.trajectories("test"), [2], horizon)
+    windows = rollout_windows(dm.trajectories("test"), [2], horizon).map(lambda x: x.to(device))
     trajectories = windows.displacement.shape[0]
     solve = scene_module(cfg.data.scene).solve_seconds
     solver_seconds: list[float] = []  # the solver times its own integration, its setup left out
     seconds, _ = best_seconds(
         lambda: rollout(module, windows, start=2, steps=horizon),
         lambda: solver_seconds.append(solve(cfg.data, "test", horizon + 3)),
+        device=device,
     )
     solver = min(solver_seconds)
     model_rate, solver_rate = trajectories * horizon / seconds, trajectories * (horizon + 3) / solver
     print(
         f"rollout {cfg.model.name} on {cfg.data.name} ({cfg.scale.name} scale): {trajectories} trajectories x "
         f"{horizon} steps\n  model {model_rate:,.0f} trajectory-steps/s, solver {solver_rate:,.0f}: "
-        f"{model_rate / solver_rate:.1f} x (threads {torch.get_num_threads()})"
+        f"{model_rate / solver_rate:.1f} x ({_where(device)})"
     )
     return pd.DataFrame(
         [
@@ -293,7 +325,7 @@ def bench_rollout(overrides: list[str], options: argparse.Namespace) -> pd.DataF
                 "model_steps_per_s": round(model_rate, 1),
                 "solver_steps_per_s": round(solver_rate, 1),
                 "speedup": round(model_rate / solver_rate, 2),
-                **provenance_columns("rollout", overrides),
+                **provenance_columns("rollout", overrides, device),
             }
         ]
     )
@@ -362,15 +394,15 @@ def bench_scaling(overrides: list[str], options: argparse.Namespace) -> pd.DataF
                 with open_dict(cfg):
                     cfg.data.steps = max(horizon, int(cfg.model.window)) + 3
                 synthetic_splits(cfg.data, scratch)
-                cfg, dm, module = untrained_model([], [], cfg)
+                cfg, dm, module = untrained_model([], [], options.device, cfg)
                 train = train_step_timing(module, dm, 1, options.repeats)
                 window_steps = train["batch"] * train["window"]
                 module.eval()
-                windows = rollout_windows(dm.trajectories("test"), [2], horizon)
-                with torch.no_grad():
-                    [run] = best_seconds(
-                        lambda: rollout(module, windows, start=2, steps=horizon), repeats=options.repeats
-                    )
+                windows = rollout_windows(dm.trajectories("test"), [2], horizon).map(lambda x: x.to(options.device))
+                [run] = best_seconds(
+                    lambda: rollout(module, windows, start=2, steps=horizon), repeats=options.repeats,
+                    device=options.device,
+                )
                 rows.append({
                     "method": model,
                     "nodes": nodes,
@@ -388,9 +420,13 @@ def bench_scaling(overrides: list[str], options: argparse.Namespace) -> pd.DataF
               + (f", training ~ nodes^{group.train_exponent.iloc[0]:.2f}" if method != "solver" else ""))
     table.insert(0, "scene", str(base.name))
     table.insert(1, "scale", "default")
-    for key, value in provenance_columns("scaling", overrides).items():
+    for key, value in provenance_columns("scaling", overrides, options.device).items():
         table[key] = value
     return table
+
+
+def _where(device: torch.device) -> str:
+    return f"threads {torch.get_num_threads()}" if device.type == "cpu" else device_name(device)
 
 
 def _plain(cfg: DictConfig, key: str):
@@ -415,11 +451,11 @@ BENCHES = {
 
 
 def record(name: str, rows: pd.DataFrame, results_dir: Path) -> Path:
-    """Replace this benchmark's rows for the same scene and scale, keep the others."""
+    """Replace this benchmark's rows for the same scene, scale, model and device, keep the others."""
     path = results_dir / "bench" / name
     if path.exists():
         old = pd.read_csv(path)
-        keys = [k for k in ("scene", "scale", "model") if k in rows.columns]
+        keys = [k for k in ("scene", "scale", "model", "device") if k in rows.columns and k in old.columns]
         keep = ~old.set_index(keys).index.isin(rows.set_index(keys).index)
         rows = pd.concat([old[keep], rows], ignore_index=True)
     write_text(path, rows.to_csv(index=False))
@@ -437,6 +473,7 @@ def main(argv: list[str]) -> None:
     parser.add_argument("--steps", type=int, default=10, help="timed rollout steps per trajectory (scaling)")
     parser.add_argument("--substeps", type=int, default=20, help="timed solver substeps (scaling)")
     parser.add_argument("--repeats", type=int, default=2, help="best of this many timings (scaling)")
+    parser.add_argument("--device", type=bench_device, default="cpu", help="cpu or cuda (train, rollout, scaling)")
     parser.add_argument("--results", type=Path, default=provenance.ROOT / "results", help="writes <results>/bench/")
     parser.add_argument("overrides", nargs="*", help="Hydra overrides such as data=elastic_beam")
     options = parser.parse_intermixed_args(argv)

@@ -9,12 +9,29 @@ step. Displacements stay in float64.
 """
 from __future__ import annotations
 
+import functools
+
 import torch
 
 from src.data.datamodule import Trajectories
 from src.kinematics import integrate
 
 Prediction = tuple[torch.Tensor, dict[str, torch.Tensor]]  # displacements, extra targets
+
+
+def on_module_device(predict):
+    """Run ``predict(module, data, ...)`` on the module's device and return its
+    predictions where the data were, so that callers compare them with the data as they are."""
+
+    @functools.wraps(predict)
+    def wrapped(module, data: Trajectories, *args, **kwargs) -> Prediction:
+        home, device = data.displacement.device, module.device
+        if home == device:
+            return predict(module, data, *args, **kwargs)
+        pred, extras = predict(module, data.map(lambda x: x.to(device)), *args, **kwargs)
+        return pred.to(home), {name: value.to(home) for name, value in extras.items()}
+
+    return wrapped
 
 
 def _loads(data: Trajectories, steps) -> torch.Tensor | None:
@@ -27,6 +44,7 @@ def _start_hidden(module, data: Trajectories, start: int) -> torch.Tensor:
 
 
 @torch.no_grad()
+@on_module_device
 def rollout(module, data: Trajectories, start: int, steps: int) -> Prediction:
     """Predicted states of steps start+1 .. start+steps, ``(R, steps, N, D)`` (and
     ``(R, steps, N, k)`` per extra target), from the recorded steps start-2 .. start and
@@ -47,6 +65,7 @@ def rollout(module, data: Trajectories, start: int, steps: int) -> Prediction:
 
 
 @torch.no_grad()
+@on_module_device
 def one_step(module, data: Trajectories, start: int = 2, chunk: int = 256) -> Prediction:
     """Teacher-forced predictions of steps start+1 .. T-1 from recorded histories (the
     hidden state runs along the recorded trajectory): ``(R, T-1-start, N, D)``."""

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import torch
 
+from src.graphs.fixed import FixedGraph
 from src.graphs.history import KINEMATIC_FEATURES, kinematic_features
 
 # Feature name -> channels.
@@ -26,7 +27,7 @@ OUTPUT_SIZE = 3  # node accelerations (x, y, rotation)
 EXTRA_TARGETS: dict[str, int] = {}  # node outputs besides accelerations
 
 
-class BeamGraph:
+class BeamGraph(FixedGraph):
     """Fixed topology and reference geometry of one beam; tensors on one device."""
 
     history = 3  # steps of displacement every feature set may use: n-2, n-1, n
@@ -45,19 +46,6 @@ class BeamGraph:
         self.dt = float(dt)
         self.gravity = float(gravity)
 
-    @property
-    def n_nodes(self) -> int:
-        return self.reference.shape[0]
-
-    @property
-    def n_edges(self) -> int:
-        return self.senders.shape[0]
-
-    def to(self, device) -> "BeamGraph":
-        for name in ("reference", "elements", "senders", "receivers", "fixed", "rest_length"):
-            setattr(self, name, getattr(self, name).to(device))
-        return self
-
     def node_features(self, history: torch.Tensor, force: torch.Tensor | None) -> dict[str, torch.Tensor]:
         """``history (..., 3, N, 3)``, ``force (..., N, 3)`` -> named ``(..., N, c)``."""
         out = kinematic_features(history, self.dt)
@@ -68,12 +56,6 @@ class BeamGraph:
 
     def edge_features(self, history: torch.Tensor) -> dict[str, torch.Tensor]:
         return {"chord": self._chord(history[..., 2, :, :]), "prev_chord": self._chord(history[..., 1, :, :])}
-
-    def global_features(self, batch_shape: torch.Size, dtype: torch.dtype) -> dict[str, torch.Tensor]:
-        return {
-            "gravity": torch.full((*batch_shape, 1), self.gravity, dtype=dtype),
-            "dt": torch.full((*batch_shape, 1), self.dt, dtype=dtype),
-        }
 
     def physical_hidden(self, internal_force: torch.Tensor, batch_shape: torch.Size | None = None) -> torch.Tensor:
         """Eq. 7: element end forces ``(..., E, 6)`` -> per directed edge ``(..., 2E, 6)``,

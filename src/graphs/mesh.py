@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from src.graphs.fixed import FixedGraph
 from src.graphs.history import KINEMATIC_FEATURES, kinematic_features
 
 NODE_TYPES = 9  # size of MeshGraphNets' node-type one-hot
@@ -27,7 +28,7 @@ def mesh_edges(cells: np.ndarray) -> np.ndarray:
     return np.unique(np.sort(pairs, axis=1), axis=0)
 
 
-class MeshGraph:
+class MeshGraph(FixedGraph):
     """Fixed topology and rest geometry of one mesh."""
 
     history = 3
@@ -45,14 +46,6 @@ class MeshGraph:
         self.dt = float(dt)
         self.gravity = float(gravity)
 
-    @property
-    def n_nodes(self) -> int:
-        return self.reference.shape[0]
-
-    @property
-    def n_edges(self) -> int:
-        return self.senders.shape[0]
-
     def node_features(self, history: torch.Tensor, force: torch.Tensor | None) -> dict[str, torch.Tensor]:
         out = kinematic_features(history, self.dt)
         d = out["displacement"]
@@ -67,12 +60,6 @@ class MeshGraph:
             "mesh_edge": self.mesh_edge.to(history.dtype).expand(*lead, *self.mesh_edge.shape),
             "world_edge": self._world(history[..., 2, :, :]),
             "prev_world_edge": self._world(history[..., 1, :, :]),
-        }
-
-    def global_features(self, batch_shape: torch.Size, dtype: torch.dtype) -> dict[str, torch.Tensor]:
-        return {
-            "gravity": torch.full((*batch_shape, 1), self.gravity, dtype=dtype),
-            "dt": torch.full((*batch_shape, 1), self.dt, dtype=dtype),
         }
 
     def physical_hidden(self, internal_force: torch.Tensor | None, batch_shape: torch.Size | None = None):

@@ -113,10 +113,18 @@ class SimulatorModule(L.LightningModule):
         self._graph = graph
         self.edges = None if graph is None else EdgeIndex(graph.senders, graph.receivers, graph.n_nodes)
 
+    def _apply(self, fn, recurse: bool = True):
+        # The graph is no buffer (the data module shares it), so it follows the module's
+        # moves here: Lightning's, DDP's and the benchmarks' ``.to(device)`` alike.
+        super()._apply(fn, recurse)
+        if self._graph is not None and self._graph.device != self.noise_scale.device:
+            self.graph = self._graph.to(self.noise_scale.device)
+        return self
+
     def attach(self, graph, statistics: Statistics | None = None) -> None:
-        """Give the module its scene's graph, and fit the normalisers when training
-        starts from scratch (a checkpoint brings its own statistics)."""
-        self.graph = graph
+        """Give the module its scene's graph (a copy on the module's device), and fit the
+        normalisers when training starts from scratch (a checkpoint brings its own statistics)."""
+        self.graph = graph.to(self.noise_scale.device)
         if statistics is None:
             return
         for group in GROUPS:

@@ -22,8 +22,11 @@ def _meets(ok: bool) -> str:
     return "meets" if ok else "misses"
 
 
-def _section(title: str, table: pd.DataFrame, notes: list[str]) -> list[str]:
-    return [f"## {title}", "", table.to_markdown(index=False), "", *notes, ""]
+def _section(title: str, table: pd.DataFrame, cols: list[str], notes: list[str]) -> list[str]:
+    """``cols`` of ``table``, with the device after the model where rows carry one."""
+    if "device" in table.columns and "device" not in cols:
+        cols = [*cols[:3], "device", *cols[3:]]
+    return [f"## {title}", "", table[cols].to_markdown(index=False), "", *notes, ""]
 
 
 def scaling_figure(table: pd.DataFrame, path: Path) -> Path:
@@ -48,7 +51,7 @@ def write_bench_summary(bench_dir: Path) -> Path:
         "# Benchmarks",
         "",
         f"Rebuilt from the CSV files here at {provenance.now()}; each row carries its command, commit, machine, "
-        "torch version and threads. Targets: conf/bench.yaml.",
+        "device, torch version and threads. Targets: conf/bench.yaml.",
         "",
     ]
     read = {p.stem: pd.read_csv(p) for p in sorted(bench_dir.glob("*.csv"))}
@@ -59,7 +62,7 @@ def write_bench_summary(bench_dir: Path) -> Path:
                              for s, m, f in zip(t.scene, t.model, t.fraction_of_peak)])
         cols = ["scene", "scale", "model", "batch", "window", "window_steps_per_s", "gflops_achieved",
                 "gflops_matmul_peak", "fraction_of_peak", "target", *ALONE, "date"]
-        lines += _section("Training throughput (`train`)", t[cols], ["FLOPs of the dense matrix products "
+        lines += _section("Training throughput (`train`)", t, cols, ["FLOPs of the dense matrix products "
                           "an iteration runs (forward and backward), from their shapes; peak = fp32 matmul of the "
                           "same run. products_alone_fraction: the same products replayed alone (operands warm in "
                           "cache), an upper bound on the fraction; products_share_of_time: their share of the "
@@ -67,28 +70,32 @@ def write_bench_summary(bench_dir: Path) -> Path:
     if "rollout" in read:
         r = read["rollout"]
         goal = float(targets.rollout_speedup)
-        best = r.groupby(["scene", "scale"]).speedup.transform("max")
+        best = r.groupby([c for c in ("scene", "scale", "device") if c in r.columns]).speedup.transform("max")
         r = r.assign(target=[f"{_meets(b >= goal)} {goal:g} x" if s == b else "" for s, b in zip(r.speedup, best)])
         cols = ["scene", "scale", "model", "trajectories", "steps", "model_steps_per_s", "solver_steps_per_s",
                 "speedup", "target", "date"]
-        lines += _section("Rollout throughput (`rollout`)", r[cols], ["Trajectory-steps per second of the batched "
+        lines += _section("Rollout throughput (`rollout`)", r, cols, ["Trajectory-steps per second of the batched "
                           "test rollout; the solver integrates the same trajectories for the same steps."])
     if "scaling" in read:
         s = read["scaling"]
+        if "device" not in s.columns:
+            s["device"] = "cpu"  # rows from before the benchmarks ran on GPUs
         goal = float(targets.scaling_exponent)
-        per = s.groupby(["scene", "method"], sort=False).agg(
+        per = s.groupby(["scene", "method", "device"], sort=False).agg(
             nodes=("nodes", lambda n: f"{n.min()}-{n.max()}"), exponent=("exponent", "first"),
             train_exponent=("train_exponent", "first"), date=("date", "first")).reset_index()
         per["target"] = [
             "" if m == "solver" else f"{_meets(e <= goal + SLACK)} nodes^{goal:g}"
             for m, e in zip(per.method, per.exponent)
         ]
-        for scene, rows in s.groupby("scene"):
-            scaling_figure(rows, bench_dir / f"scaling_{scene}.png")
-        lines += _section("Scaling with mesh size (`scaling`)", per.round(2), [
+        for (scene, device), rows in s.groupby(["scene", "device"]):
+            suffix = "" if device == "cpu" else "_" + "".join(c if c.isalnum() else "_" for c in device)
+            scaling_figure(rows, bench_dir / f"scaling_{scene}{suffix}.png")
+        shown = [c for c in per.columns if c != "device"]  # _section puts it after the nodes
+        lines += _section("Scaling with mesh size (`scaling`)", per.round(2), shown, [
             "Exponent: least-squares slope of log cost per trajectory-step against log nodes (the solver's cost "
             f"includes the substeps its stable limit demands); within {SLACK} of the target counts as meeting it. "
-            "Per-size rows: scaling.csv; plots: scaling_<scene>.png."])
+            "Per-size rows: scaling.csv; plots: scaling_<scene>.png (scaling_<scene>_<GPU>.png on a GPU)."])
     if "generate" in read:
         g = read["generate"]
         limits = {k: float(v) for k, v in targets.generate_seconds.items()}
@@ -97,7 +104,7 @@ def write_bench_summary(bench_dir: Path) -> Path:
             for k, sec in zip(g.scene + "/" + g.scale, g.seconds)
         ])
         cols = ["scene", "scale", "trajectories", "steps", "seconds", "traj_steps_per_s", "target", "date"]
-        lines += _section("Data generation (`generate`)", g[cols], ["Every split of the scene, in a scratch folder."])
+        lines += _section("Data generation (`generate`)", g, cols, ["Every split of the scene, in a scratch folder."])
     path = bench_dir / "README.md"
     write_text(path, "\n".join(lines))
     return path

@@ -1,0 +1,46 @@
+"""What the beam and mesh graphs share: one fixed topology with its reference geometry,
+whose tensors move between devices together."""
+
+from __future__ import annotations
+
+import copy
+
+import torch
+
+
+class FixedGraph:
+    """Directed edges ``senders[e] -> receivers[e]`` over ``reference (N, dims)`` nodes,
+    with the time step and gravity every scene's global features hold."""
+
+    senders: torch.Tensor
+    receivers: torch.Tensor
+    reference: torch.Tensor
+    dt: float
+    gravity: float
+
+    @property
+    def n_nodes(self) -> int:
+        return self.reference.shape[0]
+
+    @property
+    def n_edges(self) -> int:
+        return self.senders.shape[0]
+
+    @property
+    def device(self) -> torch.device:
+        return self.reference.device
+
+    def to(self, device: torch.device | str) -> "FixedGraph":
+        """A copy with every tensor on ``device``; this graph, which the data module
+        shares, stays where it is."""
+        moved = copy.copy(self)
+        for name, value in vars(self).items():
+            if isinstance(value, torch.Tensor):
+                setattr(moved, name, value.to(device))
+        return moved
+
+    def global_features(self, batch_shape: torch.Size, dtype: torch.dtype) -> dict[str, torch.Tensor]:
+        return {
+            name: torch.full((*batch_shape, 1), value, dtype=dtype, device=self.device)
+            for name, value in (("gravity", self.gravity), ("dt", self.dt))
+        }
