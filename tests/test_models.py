@@ -100,3 +100,25 @@ def test_piers_step_equals_the_plain_concatenated_gru_input():
 
     for mine, reference in zip(net.step(x, h0), plain(x, h0)):
         torch.testing.assert_close(mine, reference, rtol=1e-10, atol=1e-12)
+
+
+@pytest.mark.parametrize("scene", ["beam", "mesh"])
+def test_features_made_on_demand_equal_the_full_set(scene):
+    from src.graphs.beam import BeamGraph
+    from src.graphs.mesh import MeshGraph
+
+    g = torch.Generator().manual_seed(0)
+    if scene == "beam":
+        graph = BeamGraph(torch.rand(4, 2, generator=g), [[0, 1], [1, 2], [2, 3]], torch.zeros(4, 3), 1e-3, 9.8)
+    else:
+        graph = MeshGraph(torch.rand(4, 3, generator=g), torch.rand(4, 3, generator=g), [[0, 1, 2], [1, 3, 2]],
+                          [0, 0, 3, 0], torch.zeros(4, 3, dtype=torch.bool), 1e-3, 9.8)
+    history = torch.randn(2, 3, 4, 3, generator=g, dtype=torch.float64)
+    force = torch.randn(2, 4, 3, generator=g, dtype=torch.float64)
+    for features in (graph.node_features, graph.edge_features):
+        args = (history, force) if features == graph.node_features else (history,)
+        full = features(*args)
+        for name, value in full.items():
+            assert list(features(*args, [name])) == [name]
+            torch.testing.assert_close(features(*args, [name])[name], value, rtol=0, atol=0)
+        assert features(*args, []) == {}

@@ -9,6 +9,8 @@ one code path.
 
 from __future__ import annotations
 
+from collections.abc import Collection
+
 import torch
 
 from src.graphs.fixed import FixedGraph
@@ -46,16 +48,21 @@ class BeamGraph(FixedGraph):
         self.dt = float(dt)
         self.gravity = float(gravity)
 
-    def node_features(self, history: torch.Tensor, force: torch.Tensor | None) -> dict[str, torch.Tensor]:
+    def node_features(
+        self, history: torch.Tensor, force: torch.Tensor | None, names: Collection[str] | None = None
+    ) -> dict[str, torch.Tensor]:
         """``history (..., 3, N, 3)``, ``force (..., N, 3)`` -> named ``(..., N, c)``."""
-        out = kinematic_features(history, self.dt)
-        out["boundary"] = self.fixed.to(history.dtype).expand_as(out["displacement"])
+        make = kinematic_features(history, self.dt)
+        make["boundary"] = lambda: self.fixed.to(history.dtype).expand(*history.shape[:-3], *self.fixed.shape)
         if force is not None:
-            out["external_force"] = force
-        return out
+            make["external_force"] = lambda: force
+        return self.selected(names, make)
 
-    def edge_features(self, history: torch.Tensor) -> dict[str, torch.Tensor]:
-        return {"chord": self._chord(history[..., 2, :, :]), "prev_chord": self._chord(history[..., 1, :, :])}
+    def edge_features(self, history: torch.Tensor, names: Collection[str] | None = None) -> dict[str, torch.Tensor]:
+        return self.selected(names, {
+            "chord": lambda: self._chord(history[..., 2, :, :]),
+            "prev_chord": lambda: self._chord(history[..., 1, :, :]),
+        })
 
     def physical_hidden(self, internal_force: torch.Tensor, batch_shape: torch.Size | None = None) -> torch.Tensor:
         """Eq. 7: element end forces ``(..., E, 6)`` -> per directed edge ``(..., 2E, 6)``,

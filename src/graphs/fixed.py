@@ -4,6 +4,7 @@ whose tensors move between devices together."""
 from __future__ import annotations
 
 import copy
+from collections.abc import Callable, Collection
 
 import torch
 
@@ -38,6 +39,12 @@ class FixedGraph:
             if isinstance(value, torch.Tensor):
                 setattr(moved, name, value.to(device))
         return moved
+
+    @staticmethod
+    def selected(names: Collection[str] | None, make: dict[str, Callable[[], torch.Tensor]]) -> dict[str, torch.Tensor]:
+        """The features ``names`` (all where None), each made only when asked for: every one
+        costs work over all nodes or edges at every step, and a model reads only some."""
+        return {name: fn() for name, fn in make.items() if names is None or name in names}
 
     def global_features(self, batch_shape: torch.Size, dtype: torch.dtype) -> dict[str, torch.Tensor]:
         return {

@@ -2,6 +2,8 @@
 ``(..., 3, N, D)`` of steps n-2, n-1, n."""
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import torch
 
 from src.kinematics import acceleration, velocity
@@ -15,12 +17,13 @@ KINEMATIC_FEATURES = {
 }
 
 
-def kinematic_features(history: torch.Tensor, dt: float) -> dict[str, torch.Tensor]:
+def kinematic_features(history: torch.Tensor, dt: float) -> dict[str, Callable[[], torch.Tensor]]:
+    """How to make each feature, for ``FixedGraph.selected`` to make those a model reads."""
     d2, d1, d0 = history.unbind(-3)
     return {
-        "prev_displacement": d1,
-        "displacement": d0,
-        "velocity": velocity(d1, d0, dt),
-        "prev_velocity": velocity(d2, d1, dt),
-        "prev_acceleration": acceleration(d2, d1, d0, dt),
+        "prev_displacement": lambda: d1,
+        "displacement": lambda: d0,
+        "velocity": lambda: velocity(d1, d0, dt),
+        "prev_velocity": lambda: velocity(d2, d1, dt),
+        "prev_acceleration": lambda: acceleration(d2, d1, d0, dt),
     }

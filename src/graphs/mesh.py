@@ -7,6 +7,8 @@ the cloth and FLAGSIMPLE alike.
 """
 from __future__ import annotations
 
+from collections.abc import Collection
+
 import numpy as np
 import torch
 
@@ -46,21 +48,22 @@ class MeshGraph(FixedGraph):
         self.dt = float(dt)
         self.gravity = float(gravity)
 
-    def node_features(self, history: torch.Tensor, force: torch.Tensor | None) -> dict[str, torch.Tensor]:
-        out = kinematic_features(history, self.dt)
-        d = out["displacement"]
-        out["node_type"] = self.node_type.to(d.dtype).expand(*d.shape[:-1], NODE_TYPES)
+    def node_features(
+        self, history: torch.Tensor, force: torch.Tensor | None, names: Collection[str] | None = None
+    ) -> dict[str, torch.Tensor]:
+        make = kinematic_features(history, self.dt)
+        make["node_type"] = lambda: self.node_type.to(history.dtype).expand(*history.shape[:-3], *self.node_type.shape)
         if force is not None:
-            out["external_force"] = force
-        return out
+            make["external_force"] = lambda: force
+        return self.selected(names, make)
 
-    def edge_features(self, history: torch.Tensor) -> dict[str, torch.Tensor]:
+    def edge_features(self, history: torch.Tensor, names: Collection[str] | None = None) -> dict[str, torch.Tensor]:
         lead = history.shape[:-3]
-        return {
-            "mesh_edge": self.mesh_edge.to(history.dtype).expand(*lead, *self.mesh_edge.shape),
-            "world_edge": self._world(history[..., 2, :, :]),
-            "prev_world_edge": self._world(history[..., 1, :, :]),
-        }
+        return self.selected(names, {
+            "mesh_edge": lambda: self.mesh_edge.to(history.dtype).expand(*lead, *self.mesh_edge.shape),
+            "world_edge": lambda: self._world(history[..., 2, :, :]),
+            "prev_world_edge": lambda: self._world(history[..., 1, :, :]),
+        })
 
     def physical_hidden(self, internal_force: torch.Tensor | None, batch_shape: torch.Size | None = None):
         """The mesh-space edge features, the same for every window (Tables A2-A3)."""

@@ -144,8 +144,8 @@ class SimulatorModule(L.LightningModule):
         g = self.graph
         lead = history.shape[:-3]
         named = {
-            "node": g.node_features(history, force),
-            "edge": g.edge_features(history),
+            "node": g.node_features(history, force, {*self.features["node"], *self.features["force"]}),
+            "edge": g.edge_features(history, self.features["edge"]),
             "globals": g.global_features(lead, history.dtype),
         }
         named["force"] = named["node"]
@@ -158,10 +158,9 @@ class SimulatorModule(L.LightningModule):
                 missing = [n for n in names if n not in named[group]]
                 if missing:
                     raise ConfigError(f"model.features.{group} asks for {missing}, which these data do not record")
-                x = torch.cat([named[group][n] for n in names], -1)
-            else:  # an empty group still has its batch and item axes
-                x = history.new_zeros(*lead, *([items[group]] if group in items else []), 0)
-            return self.norm[group](x)
+                return self.norm[group](torch.cat([named[group][n] for n in names], -1))
+            # an empty group still has its batch and item axes, in the normalisers' output dtype
+            return history.new_zeros(*lead, *([items[group]] if group in items else []), 0, dtype=torch.float32)
 
         return StepInputs(
             assemble("node"), assemble("force"), assemble("edge"), assemble("globals"), self.edges
