@@ -4,7 +4,9 @@ targets:
     elastic_beam: [0.5]          # performance issue
     plate: [0.3, 0.5]            # mesh-scene issue; performance issue
     cloth: [0.3]                 # mesh-scene issue
-  rollout_speedup: 10.0          # fastest model's trajectory-steps/s / the solver's (plate, cloth)
+  rollout_speedup:               # fastest model's trajectory-steps/s / the solver's, per scene
+    plate: 10.0                  # performance issue
+    cloth: 10.0
   scaling_exponent: 1.0          # learned-model cost per step ~ nodes^exponent, at most this
   generate_seconds:              # data generation, per scene and scale
     elastic_beam/paper: 120

@@ -40,7 +40,7 @@ from src.atomic import write_text
 from src.cli import user_errors
 from src.data.store import ensure_split
 from src.errors import ConfigError
-from src.reports.bench import write_bench_summary
+from src.reports.bench import read_bench_csv, write_bench_summary
 
 CONF = provenance.ROOT / "conf"
 
@@ -105,11 +105,13 @@ def device_name(device: torch.device) -> str:
     return torch.cuda.get_device_name(device) if device.type == "cuda" else "cpu"
 
 
-def matmul_rate(device: torch.device, size: int = 2048, repeats: int = 10) -> float:
+PEAK_SIZE = {"cpu": 2048, "cuda": 8192}  # square products that reach each kind of device's rate
+
+
+def matmul_rate(device: torch.device, repeats: int = 10) -> float:
     """Best fp32 matrix-multiply rate in FLOP/s: the practical peak of the device (a
     GPU's true fp32 rate: TF32 is off, torch's default, and so are the models' products)."""
-    if device.type == "cuda":
-        size *= 4  # a GPU needs far larger products to reach its rate
+    size = PEAK_SIZE[device.type]
     a, b = torch.randn(size, size, device=device), torch.randn(size, size, device=device)
     [best] = best_seconds(lambda: a @ b, repeats=repeats, device=device)
     return 2 * size**3 / best
@@ -454,8 +456,8 @@ def record(name: str, rows: pd.DataFrame, results_dir: Path) -> Path:
     """Replace this benchmark's rows for the same scene, scale, model and device, keep the others."""
     path = results_dir / "bench" / name
     if path.exists():
-        old = pd.read_csv(path)
-        keys = [k for k in ("scene", "scale", "model", "device") if k in rows.columns and k in old.columns]
+        old = read_bench_csv(path)
+        keys = [k for k in ("scene", "scale", "model", "device") if k in rows.columns]
         keep = ~old.set_index(keys).index.isin(rows.set_index(keys).index)
         rows = pd.concat([old[keep], rows], ignore_index=True)
     write_text(path, rows.to_csv(index=False))

@@ -91,3 +91,15 @@ def test_flops_are_counted_from_dense_products_only():
     with MatmulFlops() as flops:
         edges.aggregate(torch.randn(4, 3, 5, requires_grad=True)).sum().backward()
     assert flops.total == 0
+
+
+def test_rows_are_replaced_per_device_and_rows_from_before_devices_count_as_cpu(tmp_path):
+    from src.bench import record
+
+    (tmp_path / "bench").mkdir()
+    key = {"scene": "plate", "scale": "default", "model": "piers"}
+    pd.DataFrame([{**key, "speedup": 1.0}]).to_csv(tmp_path / "bench" / "rollout.csv", index=False)  # no device
+    record("rollout.csv", pd.DataFrame([{**key, "device": "cpu", "speedup": 2.0}]), tmp_path)
+    record("rollout.csv", pd.DataFrame([{**key, "device": "NVIDIA H100", "speedup": 30.0}]), tmp_path)
+    rows = pd.read_csv(tmp_path / "bench" / "rollout.csv")
+    assert sorted(zip(rows.device, rows.speedup)) == [("NVIDIA H100", 30.0), ("cpu", 2.0)]

@@ -18,14 +18,24 @@ ALONE = ["products_alone_fraction", "products_share_of_time"]  # train: where th
 SLACK = 0.05  # a fitted exponent this far above its target still meets it (timing noise)
 
 
+def read_bench_csv(path: Path) -> pd.DataFrame:
+    """One benchmark's rows; those without a device (data generation, and rows from before
+    the benchmarks had a device option) ran on the CPU."""
+    table = pd.read_csv(path)
+    table["device"] = table["device"].fillna("cpu") if "device" in table.columns else "cpu"
+    return table
+
+
 def _meets(ok: bool) -> str:
     return "meets" if ok else "misses"
 
 
 def _section(title: str, table: pd.DataFrame, cols: list[str], notes: list[str]) -> list[str]:
-    """``cols`` of ``table``, with the device after the model where rows carry one."""
-    if "device" in table.columns and "device" not in cols:
-        cols = [*cols[:3], "device", *cols[3:]]
+    """``cols`` of ``table``, with the device after the model (or method) where there is one."""
+    model = next((c for c in ("model", "method") if c in cols), None)
+    if model and "device" in table.columns and "device" not in cols:
+        at = cols.index(model) + 1
+        cols = [*cols[:at], "device", *cols[at:]]
     return [f"## {title}", "", table[cols].to_markdown(index=False), "", *notes, ""]
 
 
@@ -54,7 +64,7 @@ def write_bench_summary(bench_dir: Path) -> Path:
         "device, torch version and threads. Targets: conf/bench.yaml.",
         "",
     ]
-    read = {p.stem: pd.read_csv(p) for p in sorted(bench_dir.glob("*.csv"))}
+    read = {p.stem: read_bench_csv(p) for p in sorted(bench_dir.glob("*.csv"))}
     if "train" in read:
         t = read["train"]
         goals = targets.train_fraction_of_peak
@@ -69,17 +79,16 @@ def write_bench_summary(bench_dir: Path) -> Path:
                           "iteration's wall time, the rest being element-wise work, gathers, autograd and Adam."])
     if "rollout" in read:
         r = read["rollout"]
-        goal = float(targets.rollout_speedup)
-        best = r.groupby([c for c in ("scene", "scale", "device") if c in r.columns]).speedup.transform("max")
-        r = r.assign(target=[f"{_meets(b >= goal)} {goal:g} x" if s == b else "" for s, b in zip(r.speedup, best)])
+        goals = targets.rollout_speedup
+        best = r.groupby(["scene", "scale", "device"]).speedup.transform("max")
+        r = r.assign(target=[f"{_meets(b >= goals[n])} {goals[n]:g} x" if s == b and n in goals else ""
+                             for n, s, b in zip(r.scene, r.speedup, best)])
         cols = ["scene", "scale", "model", "trajectories", "steps", "model_steps_per_s", "solver_steps_per_s",
                 "speedup", "target", "date"]
         lines += _section("Rollout throughput (`rollout`)", r, cols, ["Trajectory-steps per second of the batched "
                           "test rollout; the solver integrates the same trajectories for the same steps."])
     if "scaling" in read:
         s = read["scaling"]
-        if "device" not in s.columns:
-            s["device"] = "cpu"  # rows from before the benchmarks ran on GPUs
         goal = float(targets.scaling_exponent)
         per = s.groupby(["scene", "method", "device"], sort=False).agg(
             nodes=("nodes", lambda n: f"{n.min()}-{n.max()}"), exponent=("exponent", "first"),
@@ -91,7 +100,7 @@ def write_bench_summary(bench_dir: Path) -> Path:
         for (scene, device), rows in s.groupby(["scene", "device"]):
             suffix = "" if device == "cpu" else "_" + "".join(c if c.isalnum() else "_" for c in device)
             scaling_figure(rows, bench_dir / f"scaling_{scene}{suffix}.png")
-        shown = [c for c in per.columns if c != "device"]  # _section puts it after the nodes
+        shown = [c for c in per.columns if c != "device"]  # _section puts it after the method
         lines += _section("Scaling with mesh size (`scaling`)", per.round(2), shown, [
             "Exponent: least-squares slope of log cost per trajectory-step against log nodes (the solver's cost "
             f"includes the substeps its stable limit demands); within {SLACK} of the target counts as meeting it. "
