@@ -122,3 +122,37 @@ def test_features_made_on_demand_equal_the_full_set(scene):
             assert list(features(*args, [name])) == [name]
             torch.testing.assert_close(features(*args, [name])[name], value, rtol=0, atol=0)
         assert features(*args, []) == {}
+
+
+def test_mlp_relu_copies_nothing_in_backward_and_runs_in_place_without_autograd():
+    from torch.utils._python_dispatch import TorchDispatchMode
+
+    from src.models.mlp import ReLU, mlp
+
+    class Copies(TorchDispatchMode):
+        def __init__(self) -> None:
+            super().__init__()
+            self.sizes: list[int] = []
+
+        def __torch_dispatch__(self, func, types, args=(), kwargs=None):
+            if func in (torch.ops.aten.clone.default, torch.ops.aten.copy_.default):
+                self.sizes.append(args[0].numel())
+            return func(*args, **(kwargs or {}))
+
+    torch.manual_seed(0)
+    net = mlp(5, 64, 2, 3)
+    plain = torch.nn.Sequential(*[torch.nn.ReLU() if isinstance(m, ReLU) else m for m in net])
+    x = torch.randn(4, 50, 5, requires_grad=True)
+    out = net(x)
+    with Copies() as copies:
+        out.sum().backward()
+    assert not [n for n in copies.sizes if n >= 4 * 50 * 64]  # no activation-sized clone or copy
+    grads = [p.grad.clone() for p in net.parameters()]
+    net.zero_grad()
+    plain(x).sum().backward()
+    for ours, reference in zip(grads, [p.grad for p in plain.parameters()]):
+        torch.testing.assert_close(ours, reference, rtol=0, atol=0)
+    with torch.no_grad():
+        hidden = net[0](x)
+        assert ReLU()(hidden).data_ptr() == hidden.data_ptr()
+        torch.testing.assert_close(net(x), plain(x), rtol=0, atol=0)

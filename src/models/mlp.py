@@ -2,7 +2,18 @@
 
 from __future__ import annotations
 
+import torch
 from torch import nn
+
+
+class ReLU(nn.Module):
+    """In place where autograd records nothing (rollouts: no second activation-sized
+    buffer), out of place where it does: a linear layer's output on batched inputs is a
+    view of its 2-D product, and autograd undoes an in-place op on a view by cloning and
+    copying the whole activation at every backward pass."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.relu(x) if torch.is_grad_enabled() and x.requires_grad else torch.relu_(x)
 
 
 def mlp(inputs: int, width: int, layers: int, outputs: int, layer_norm: bool = False) -> nn.Sequential:
@@ -11,7 +22,7 @@ def mlp(inputs: int, width: int, layers: int, outputs: int, layer_norm: bool = F
     sizes = [inputs] + [width] * layers
     modules: list[nn.Module] = []
     for a, b in zip(sizes[:-1], sizes[1:]):
-        modules += [nn.Linear(a, b), nn.ReLU(inplace=True)]  # in place: no second activation-sized buffer
+        modules += [nn.Linear(a, b), ReLU()]
     modules.append(nn.Linear(sizes[-1], outputs))
     if layer_norm:
         modules.append(nn.LayerNorm(outputs))
