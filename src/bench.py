@@ -80,10 +80,7 @@ def bench_generate(overrides: list[str], options: argparse.Namespace) -> pd.Data
                 "steps": steps,
                 "seconds": round(float(total.seconds), 2),
                 "traj_steps_per_s": round(float(rate)),
-                "command": "python -m src.bench generate " + " ".join(overrides),
-                "commit": provenance.git_commit(),
-                "machine": provenance.machine(),
-                "date": provenance.now(),
+                **provenance_columns("generate", overrides, torch.device("cpu")),  # the solvers run on the CPU
             }
         ]
     )
@@ -300,7 +297,7 @@ def bench_rollout(overrides: list[str], options: argparse.Namespace) -> pd.DataF
     cfg, dm, module = untrained_model(["model=piers", "data=plate"], overrides, device)
     module.eval()
     horizon = max(int(h) for h in cfg.eval.horizons)
-    windows = rollout_windows(dm.trajectories("test"), [2], horizon).map(lambda x: x.to(device))
+    windows = rollout_windows(dm.trajectories("test"), [2], horizon).to(device)
     trajectories = windows.displacement.shape[0]
     solve = scene_module(cfg.data.scene).solve_seconds
     solver_seconds: list[float] = []  # the solver times its own integration, its setup left out
@@ -400,7 +397,7 @@ def bench_scaling(overrides: list[str], options: argparse.Namespace) -> pd.DataF
                 train = train_step_timing(module, dm, 1, options.repeats)
                 window_steps = train["batch"] * train["window"]
                 module.eval()
-                windows = rollout_windows(dm.trajectories("test"), [2], horizon).map(lambda x: x.to(options.device))
+                windows = rollout_windows(dm.trajectories("test"), [2], horizon).to(options.device)
                 [run] = best_seconds(
                     lambda: rollout(module, windows, start=2, steps=horizon), repeats=options.repeats,
                     device=options.device,

@@ -28,7 +28,7 @@ def on_module_device(predict):
         home, device = data.displacement.device, module.device
         if home == device:
             return predict(module, data, *args, **kwargs)
-        pred, extras = predict(module, data.map(lambda x: x.to(device)), *args, **kwargs)
+        pred, extras = predict(module, data.to(device), *args, **kwargs)
         return pred.to(home), {name: value.to(home) for name, value in extras.items()}
 
     return wrapped

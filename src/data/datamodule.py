@@ -63,6 +63,9 @@ class Trajectories:
             {k: fn(v) for k, v in self.targets.items()},
         )
 
+    def to(self, device: torch.device) -> "Trajectories":
+        return self.map(lambda x: x.to(device))
+
 
 class WindowDataset(Dataset):
     def __init__(self, trajectories: Trajectories, window: int, stride: int) -> None:
