@@ -2,6 +2,9 @@
 runs are deterministic."""
 from __future__ import annotations
 
+import os
+import shutil
+
 import pytest
 import torch
 
@@ -60,14 +63,31 @@ def test_gradients_agree_between_the_two_paths():
         torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-5)
 
 
-@pytest.mark.parametrize("steps", [1, 7])
-def test_the_edge_gru_matches_the_library_gru_in_values_and_gradients(steps):
+def _needs_kernel() -> None:
+    from src.models import fused_gru
+
+    if shutil.which(os.environ.get("CC", "cc")) is None:
+        pytest.skip("no C compiler: the fused GRU kernel cannot be built here")
+    assert fused_gru.library(6) is not None, "a C compiler is there, but the GRU kernel did not build"
+
+
+@pytest.mark.parametrize(
+    "steps, dtype, tol",
+    [(1, torch.float64, 1e-12), (1, torch.float32, 1e-5), (7, torch.float32, 1e-5)],
+    ids=["torch-step", "fused-step", "fused-sequence"],
+)
+def test_the_edge_gru_matches_the_library_gru_in_values_and_gradients(steps, dtype, tol):
+    """In float64 a step runs as EdgeGRU's torch operations (longer sequences go to the
+    library itself), in float32 as its C kernel (50 rows: three full blocks of 16 and a
+    partial one)."""
     from src.models.gru import EdgeGRU
 
+    if dtype == torch.float32:
+        _needs_kernel()
     torch.manual_seed(0)
-    gru = EdgeGRU(11, 6).double()
-    x = torch.randn(50, steps, 11, dtype=torch.float64, requires_grad=True)
-    h0 = torch.randn(1, 50, 6, dtype=torch.float64, requires_grad=True)
+    gru = EdgeGRU(11, 6).to(dtype)
+    x = torch.randn(50, steps, 11, dtype=dtype, requires_grad=True)
+    h0 = torch.randn(1, 50, 6, dtype=dtype, requires_grad=True)
     results = []
     for forward in (gru.forward, lambda a, b: torch.nn.GRU.forward(gru, a, b)):
         gru.zero_grad()
@@ -76,7 +96,55 @@ def test_the_edge_gru_matches_the_library_gru_in_values_and_gradients(steps):
         (out.sin().sum() + last.square().sum()).backward()
         results.append([out, last, x.grad, h0.grad, *(p.grad for p in gru.parameters())])
     for mine, library in zip(*results):
-        torch.testing.assert_close(mine, library, rtol=1e-12, atol=1e-12)
+        torch.testing.assert_close(mine, library, rtol=tol, atol=tol)
+
+
+def test_the_fused_gru_step_equals_its_torch_operations_and_keeps_nan_to_its_row():
+    """``cell`` on gates with leading axes, by the kernel and by torch operations, in
+    values and in the gradients of inputs and weights; a NaN input comes out where the
+torch operations put it, in its own row only."""
+    from src.models.gru import EdgeGRU
+
+    _needs_kernel()
+    torch.manual_seed(0)
+    gru = EdgeGRU(11, 6)
+    gates = (3 * torch.randn(3, 37, 18)).requires_grad_()
+    h = torch.randn(3, 37, 6, requires_grad=True)
+    weight = torch.randn(3, 37, 6)
+    results = []
+    for step in (gru.cell, gru.torch_cell):
+        gru.zero_grad()
+        gates.grad = h.grad = None
+        out = step(gates, h)
+        (out * weight).sum().backward()
+        results.append([out, gates.grad, h.grad, gru.weight_hh_l0.grad, gru.bias_hh_l0.grad])
+    for fused, plain in zip(*results):
+        torch.testing.assert_close(fused, plain, rtol=1e-5, atol=1e-6)
+    with torch.no_grad():
+        spoiled = gates.detach().clone()
+        spoiled[1, 5, 13] = float("nan")
+        out = gru.cell(spoiled, h)
+        torch.testing.assert_close(out, gru.torch_cell(spoiled, h), rtol=1e-5, atol=1e-6, equal_nan=True)
+    assert out[1, 5].isnan().any() and out[:, :5].isfinite().all() and out[:, 6:].isfinite().all()
+
+
+def test_without_a_compiler_the_gru_warns_once_and_runs_as_torch_operations(monkeypatch, caplog):
+    from src.models import fused_gru
+    from src.models.gru import EdgeGRU
+
+    monkeypatch.setenv("CC", "no-such-compiler")
+    fused_gru.library.cache_clear()
+    try:
+        gru = EdgeGRU(11, 6)
+        gates, h = torch.randn(40, 18), torch.randn(40, 6)
+        with caplog.at_level("WARNING"):
+            out = gru.cell(gates, h)
+            gru.cell(gates, h)
+        torch.testing.assert_close(out, gru.torch_cell(gates, h), rtol=0, atol=0)
+        [warning] = [r.getMessage() for r in caplog.records if "fused_gru.c" in r.getMessage()]
+        assert "no-such-compiler" in warning and "torch operations" in warning
+    finally:
+        fused_gru.library.cache_clear()
 
 
 def test_piers_step_equals_the_plain_concatenated_gru_input():

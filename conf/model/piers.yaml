@@ -21,3 +21,5 @@ net:
   width: 128
   layers: 2
   message_passing: ${train.piers.message_passing}
+  fused_gru: true                        # GRU step as one C loop on the CPU (src/models/fused_gru.c);
+                                         # false: torch operations (also where no C compiler is found)

@@ -4,11 +4,12 @@ run per time step (the meshes).
 
 ``torch.nn.GRU`` on the CPU spends more time dispatching its gate operations than
 computing them at one step. This subclass keeps its parameters (names, initialisation,
-checkpoints) and equations, and computes a one-step call as two small matrix
-multiplies with the reset and update gates fused: half the time of the library call
-in rollouts. Longer sequences (the beams' whole-window pass) go to the library, whose
-C++ time loop beats a Python one. ``tests/test_models.py`` checks the two in values
-and gradients.
+checkpoints) and equations, and computes a one-step call itself: by the C kernel of
+``fused_gru`` where it covers the tensors (float32 on the CPU), else as torch
+operations with the reset and update gates fused (half the library call's time in
+rollouts). Longer sequences (the beams' whole-window pass) go to the library, whose
+C++ time loop beats a Python one. ``tests/test_models.py`` checks the paths against
+each other and the library in values and gradients.
 """
 
 from __future__ import annotations
@@ -16,25 +17,45 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from src.models import fused_gru
+
 
 class EdgeGRU(nn.GRU):
     """A single-layer, unidirectional, batch-first GRU."""
 
-    def __init__(self, input_size: int, hidden_size: int) -> None:
+    def __init__(self, input_size: int, hidden_size: int, fused: bool = True) -> None:
         super().__init__(input_size, hidden_size, batch_first=True)
+        self.fused = fused
 
     def forward(self, x: torch.Tensor, h0: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """``x (R, T, input)``, ``h0 (1, R, hidden)`` -> every step's state ``(R, T, hidden)``
         and the last ``(1, R, hidden)``, as ``torch.nn.GRU``."""
-        if x.shape[1] != 1:
+        lib = self._kernel(x, h0)
+        if lib is None and x.shape[1] != 1:
             return super().forward(x, h0)
-        h = self.cell(torch.addmm(self.bias_ih_l0, x[:, 0], self.weight_ih_l0.t()), h0[0])
-        return h[:, None], h[None]
+        gates = torch.addmm(self.bias_ih_l0, x.flatten(0, 1), self.weight_ih_l0.t()).unflatten(0, x.shape[:2])
+        out = self._fused(lib, gates, h0[0]) if lib is not None else self.torch_cell(gates[:, 0], h0[0])[:, None]
+        return out, out[:, -1][None]
 
     def cell(self, input_gates: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
         """One step from the input's share of the gates, ``x W_ih^T + b_ih (..., 3 hidden)``,
         and the state ``h (..., hidden)``: callers that build the input share from parts
         (Piers projects node states before gathering them to edges) skip the concatenation."""
+        lib = self._kernel(input_gates, h)
+        if lib is None or input_gates.shape[:-1] != h.shape[:-1]:
+            return self.torch_cell(input_gates, h)
+        rows = h.numel() // self.hidden_size
+        return self._fused(lib, input_gates.reshape(rows, 1, -1), h.reshape(rows, -1)).view_as(h)
+
+    def _kernel(self, *tensors: torch.Tensor):
+        covered = self.fused and fused_gru.covers(*tensors, self.weight_hh_l0)
+        return fused_gru.library(self.hidden_size) if covered else None
+
+    def _fused(self, lib, gates: torch.Tensor, h0: torch.Tensor) -> torch.Tensor:
+        return fused_gru.sequence(lib, gates, h0, self.weight_hh_l0, self.bias_hh_l0)
+
+    def torch_cell(self, input_gates: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
+        """``cell`` as torch operations: on any device and dtype, and the fused kernel's reference."""
         size = self.hidden_size
         gh = (h @ self.weight_hh_l0.t()).add_(self.bias_hh_l0)
         reset_update = torch.sigmoid(input_gates[..., : 2 * size] + gh[..., : 2 * size])

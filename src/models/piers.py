@@ -39,12 +39,13 @@ class Piers(nn.Module):
         width: int,
         layers: int,
         message_passing: int,
+        fused_gru: bool = True,
     ) -> None:
         super().__init__()
         # The node update outputs node_size channels that replace the node state; when
         # the raw node input has another size a linear map brings it to node_size.
         self.encode = nn.Identity() if node_in == node_size else nn.Linear(node_in, node_size)
-        self.gru = EdgeGRU(edge_in + 2 * node_size, hidden_size)
+        self.gru = EdgeGRU(edge_in + 2 * node_size, hidden_size, fused_gru)
         self.node_update = mlp(node_size + force_in + hidden_size + global_in, width, layers, node_size)
         self.decoder = mlp(node_size, width, layers, out)
         self.hidden_size = hidden_size

@@ -1,0 +1,157 @@
+/* GRU steps for many rows with a hidden state of a few channels, forward and backward,
+ * each in one pass over the rows (see fused_gru.py).
+ *
+ * Row r has at each of `steps` time steps the input's share of the gates gi[r, t] (3H:
+ * reset, update, candidate, bias included); its state starts at h0[r] (H). With the
+ * hidden weights w (3H x H, row-major) and bias b (3H), each step is
+ *   gh = w h + b,  r = sig(gi_r + gh_r),  z = sig(gi_z + gh_z),
+ *   n = tanh(gi_n + r gh_n),  h' = n + z (h - n)        (torch.nn.GRU's equations)
+ * and out[r, t] = h'. Rows are taken LANES at a time and transposed into lane vectors,
+ * so that all arithmetic runs across rows in SIMD registers, and a block of rows goes
+ * through all its time steps before the next; HIDDEN is fixed at compile time, so the
+ * small matrix-vector products unroll. The forward pass keeps r, z, n and gh_n for the
+ * backward pass: 4H x LANES floats per block and step.
+ */
+#include <stdint.h>
+#include <string.h>
+
+#if !defined(HIDDEN) || !defined(LANES)
+#error "compile with -DHIDDEN=<hidden size> -DLANES=<rows per block>"
+#endif
+#define H HIDDEN
+#define G (3 * H)
+#define SAVED (4 * H)
+
+typedef float vf __attribute__((vector_size(LANES * sizeof(float))));
+typedef int32_t vi __attribute__((vector_size(LANES * sizeof(float))));
+typedef float vf_unaligned __attribute__((vector_size(LANES * sizeof(float)), aligned(sizeof(float))));
+
+static inline vf splat(float x) { return (vf){0} + x; }
+
+/* where mask (all ones or zero per lane), a, else b */
+static inline vf select(vi mask, vf a, vf b) { return (vf)((mask & (vi)a) | (~mask & (vi)b)); }
+
+/* exp(x) by x = n ln2 + f, |f| <= ln2 / 2, and a degree-7 Taylor polynomial for e^f
+ * (truncation error below 1e-8, under float rounding). Arguments are clamped to the
+ * float range; NaN fails both comparisons, passes the clamp and comes out NaN. */
+static inline vf exp_lanes(vf x)
+{
+    const float ln2_hi = 0.693145751953125f, ln2_lo = 1.42860682030941723e-6f;
+    x = select(x < -87.0f, splat(-87.0f), x);
+    x = select(x > 88.0f, splat(88.0f), x);
+    const float round = 12582912.0f; /* 1.5 * 2^23: adding and subtracting it rounds to an integer */
+    vf n = (x * 1.44269504088896341f + round) - round;
+    vf f = (x - n * ln2_hi) - n * ln2_lo;
+    vf p = 1.0f + f * (1.0f + f * (1.0f / 2 + f * (1.0f / 6 + f * (1.0f / 24 + f * (1.0f / 120 + f * (1.0f / 720 + f * (1.0f / 5040)))))));
+    vi bits = (__builtin_convertvector(n, vi) + 127) << 23;
+    return p * (vf)bits;
+}
+
+static inline vf sigmoid(vf x) { return 1.0f / (1.0f + exp_lanes(-x)); }
+
+/* Rows [r0, r0 + count) of a strided (rows, width) array as width lane vectors,
+ * missing lanes 0, and back. */
+static inline void load_block(const float *src, int64_t stride, int64_t r0, int count, int width, vf *block)
+{
+    for (int c = 0; c < width; c++) {
+        block[c] = splat(0.0f);
+        for (int l = 0; l < count; l++)
+            block[c][l] = src[(r0 + l) * stride + c];
+    }
+}
+
+static inline void store_block(const vf *block, int64_t r0, int count, int width, int64_t stride, float *dst)
+{
+    for (int l = 0; l < count; l++)
+        for (int c = 0; c < width; c++)
+            dst[(r0 + l) * stride + c] = block[c][l];
+}
+
+/* gi (rows, steps, 3H), h0 (rows, H), out (rows, steps, H); saved: NULL (no backward
+ * pass to come) or ceil(rows / LANES) * steps * SAVED * LANES floats. */
+void gru_forward(int64_t rows, int64_t steps, const float *gi, const float *h0, const float *w, const float *b,
+                 float *out, float *saved)
+{
+    vf hb[H], gib[G], gh[G];
+    for (int64_t r0 = 0; r0 < rows; r0 += LANES) {
+        int count = rows - r0 < LANES ? (int)(rows - r0) : LANES;
+        load_block(h0, H, r0, count, H, hb);
+        for (int64_t t = 0; t < steps; t++) {
+            vf_unaligned *keep = saved ? (vf_unaligned *)(saved + ((r0 / LANES) * steps + t) * SAVED * LANES) : 0;
+            load_block(gi + t * G, steps * G, r0, count, G, gib);
+            for (int j = 0; j < G; j++) {
+                gh[j] = splat(b[j]);
+                for (int k = 0; k < H; k++)
+                    gh[j] += w[j * H + k] * hb[k];
+            }
+            for (int k = 0; k < H; k++) {
+                vf r = sigmoid(gib[k] + gh[k]);
+                vf z = sigmoid(gib[H + k] + gh[H + k]);
+                vf n = 2.0f * sigmoid(2.0f * (gib[2 * H + k] + r * gh[2 * H + k])) - 1.0f;
+                hb[k] = n + z * (hb[k] - n);
+                if (saved) {
+                    keep[k] = r;
+                    keep[H + k] = z;
+                    keep[2 * H + k] = n;
+                    keep[3 * H + k] = gh[2 * H + k];
+                }
+            }
+            store_block(hb, r0, count, H, steps * H, out + t * H);
+        }
+    }
+}
+
+/* Gradients from the outputs', grad (rows, steps, H): dgi (rows, steps, 3H) and dh0
+ * (rows, H) per row, dw (3H x H) and db (3H) summed over rows and steps. h0 and out are
+ * the forward pass's, saved what it kept. */
+void gru_backward(int64_t rows, int64_t steps, const float *grad, const float *h0, const float *out,
+                  const float *w, const float *saved, float *dgi, float *dh0, float *dw, float *db)
+{
+    vf gb[H], hb[H], dgh[G], dgib[G], dhb[H], dw_lanes[G][H], db_lanes[G];
+    for (int j = 0; j < G; j++) {
+        db_lanes[j] = splat(0.0f);
+        for (int k = 0; k < H; k++)
+            dw_lanes[j][k] = splat(0.0f);
+    }
+    for (int64_t r0 = 0; r0 < rows; r0 += LANES) {
+        int count = rows - r0 < LANES ? (int)(rows - r0) : LANES;
+        for (int k = 0; k < H; k++)
+            dhb[k] = splat(0.0f); /* the state's gradient from later steps */
+        for (int64_t t = steps - 1; t >= 0; t--) {
+            const vf_unaligned *keep = (const vf_unaligned *)(saved + ((r0 / LANES) * steps + t) * SAVED * LANES);
+            load_block(grad + t * H, steps * H, r0, count, H, gb); /* missing lanes have zero gradient */
+            if (t > 0)
+                load_block(out + (t - 1) * H, steps * H, r0, count, H, hb);
+            else
+                load_block(h0, H, r0, count, H, hb);
+            for (int k = 0; k < H; k++) {
+                vf r = keep[k], z = keep[H + k], n = keep[2 * H + k], ghn = keep[3 * H + k], g = gb[k] + dhb[k];
+                vf da = g * (1.0f - z) * (1.0f - n * n);
+                dgh[k] = dgib[k] = da * ghn * r * (1.0f - r);
+                dgh[H + k] = dgib[H + k] = g * (hb[k] - n) * z * (1.0f - z);
+                dgib[2 * H + k] = da;
+                dgh[2 * H + k] = da * r;
+                dhb[k] = g * z;
+            }
+            for (int j = 0; j < G; j++) {
+                for (int k = 0; k < H; k++) {
+                    dhb[k] += dgh[j] * w[j * H + k];
+                    dw_lanes[j][k] += dgh[j] * hb[k];
+                }
+                db_lanes[j] += dgh[j];
+            }
+            store_block(dgib, r0, count, G, steps * G, dgi + t * G);
+        }
+        store_block(dhb, r0, count, H, H, dh0);
+    }
+    for (int j = 0; j < G; j++) {
+        db[j] = 0.0f;
+        for (int k = 0; k < H; k++)
+            dw[j * H + k] = 0.0f;
+        for (int l = 0; l < LANES; l++) {
+            db[j] += db_lanes[j][l];
+            for (int k = 0; k < H; k++)
+                dw[j * H + k] += dw_lanes[j][k][l];
+        }
+    }
+}
