@@ -56,3 +56,11 @@ def test_matrices_are_built_once_per_batch_size_and_dtype(graph):
     edges.aggregate(torch.randn(2, E, 2))
     edges.aggregate(torch.randn(2, E, 2, dtype=torch.float64))
     assert len(edges._cache) == 3
+
+
+@pytest.mark.parametrize("end", ["senders", "receivers"])
+def test_an_index_outside_the_nodes_is_refused_by_name(end):
+    index = {"senders": torch.tensor([0, 1]), "receivers": torch.tensor([1, 0])}
+    index[end] = torch.tensor([0, N])
+    with pytest.raises(ValueError, match=f"{end} outside 0..{N - 1}"):
+        EdgeIndex(index["senders"], index["receivers"], N)

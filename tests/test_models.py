@@ -128,6 +128,35 @@ torch operations put it, in its own row only."""
     assert out[1, 5].isnan().any() and out[:, :5].isfinite().all() and out[:, 6:].isfinite().all()
 
 
+@pytest.mark.parametrize("outputs", ["both", "sums only"])
+def test_the_fused_edge_step_equals_gather_step_and_sum(outputs):
+    """``edge_step`` by the kernel equals the gather of the end nodes' gate shares, the
+    torch step and the sum at the receivers, in values and gradients; with the new
+    states unused (the last message-passing step of a window) their gradient is None."""
+    from src.models.gru import EdgeGRU
+
+    _needs_kernel()
+    g = torch.Generator().manual_seed(1)
+    n, e, b = 9, 23, 3
+    edges = EdgeIndex(torch.randint(0, n, (e,), generator=g), torch.randint(0, n, (e,), generator=g), n)
+    gru = EdgeGRU(11, 6)
+    edge_gates = torch.randn(b, e, 18, generator=g, requires_grad=True)
+    ends = torch.randn(b, n, 2, 18, generator=g, requires_grad=True)
+    h = torch.randn(b, e, 6, generator=g, requires_grad=True)
+    weights = torch.randn(b, e, 6, generator=g), torch.randn(b, n, 6, generator=g)
+    results = []
+    for fused in (True, False):
+        gru.fused = fused
+        gru.zero_grad()
+        edge_gates.grad = ends.grad = h.grad = None
+        new, summed = gru.edge_step(edge_gates, ends, h, edges)
+        loss = (summed * weights[1]).sum() + ((new * weights[0]).sum() if outputs == "both" else 0)
+        loss.backward()
+        results.append([new, summed, edge_gates.grad, ends.grad, h.grad, gru.weight_hh_l0.grad, gru.bias_hh_l0.grad])
+    for fused, plain in zip(*results):
+        torch.testing.assert_close(fused, plain, rtol=1e-5, atol=1e-5)
+
+
 def test_without_a_compiler_the_gru_warns_once_and_runs_as_torch_operations(monkeypatch, caplog):
     from src.models import fused_gru
     from src.models.gru import EdgeGRU

@@ -67,83 +67,66 @@ static inline void store_block(const vf *block, int64_t r0, int count, int width
             dst[(r0 + l) * stride + c] = block[c][l];
 }
 
-/* gi (rows, steps, 3H), h0 (rows, H), out (rows, steps, H); saved: NULL (no backward
- * pass to come) or ceil(rows / LANES) * steps * SAVED * LANES floats. */
-void gru_forward(int64_t rows, int64_t steps, const float *gi, const float *h0, const float *w, const float *b,
-                 float *out, float *saved)
+/* One step of a block: the state hb (H lane vectors) from the input's gate share gib
+ * (3H), in place; what the backward pass needs goes to keep (SAVED vectors) unless NULL. */
+static inline void step_forward(const vf *gib, vf *hb, const float *w, const float *b, vf_unaligned *keep)
 {
-    vf hb[H], gib[G], gh[G];
-    for (int64_t r0 = 0; r0 < rows; r0 += LANES) {
-        int count = rows - r0 < LANES ? (int)(rows - r0) : LANES;
-        load_block(h0, H, r0, count, H, hb);
-        for (int64_t t = 0; t < steps; t++) {
-            vf_unaligned *keep = saved ? (vf_unaligned *)(saved + ((r0 / LANES) * steps + t) * SAVED * LANES) : 0;
-            load_block(gi + t * G, steps * G, r0, count, G, gib);
-            for (int j = 0; j < G; j++) {
-                gh[j] = splat(b[j]);
-                for (int k = 0; k < H; k++)
-                    gh[j] += w[j * H + k] * hb[k];
-            }
-            for (int k = 0; k < H; k++) {
-                vf r = sigmoid(gib[k] + gh[k]);
-                vf z = sigmoid(gib[H + k] + gh[H + k]);
-                vf n = 2.0f * sigmoid(2.0f * (gib[2 * H + k] + r * gh[2 * H + k])) - 1.0f;
-                hb[k] = n + z * (hb[k] - n);
-                if (saved) {
-                    keep[k] = r;
-                    keep[H + k] = z;
-                    keep[2 * H + k] = n;
-                    keep[3 * H + k] = gh[2 * H + k];
-                }
-            }
-            store_block(hb, r0, count, H, steps * H, out + t * H);
+    vf gh[G];
+    for (int j = 0; j < G; j++) {
+        gh[j] = splat(b[j]);
+        for (int k = 0; k < H; k++)
+            gh[j] += w[j * H + k] * hb[k];
+    }
+    for (int k = 0; k < H; k++) {
+        vf r = sigmoid(gib[k] + gh[k]);
+        vf z = sigmoid(gib[H + k] + gh[H + k]);
+        vf n = 2.0f * sigmoid(2.0f * (gib[2 * H + k] + r * gh[2 * H + k])) - 1.0f;
+        hb[k] = n + z * (hb[k] - n);
+        if (keep) {
+            keep[k] = r;
+            keep[H + k] = z;
+            keep[2 * H + k] = n;
+            keep[3 * H + k] = gh[2 * H + k];
         }
     }
 }
 
-/* Gradients from the outputs', grad (rows, steps, H): dgi (rows, steps, 3H) and dh0
- * (rows, H) per row, dw (3H x H) and db (3H) summed over rows and steps. h0 and out are
- * the forward pass's, saved what it kept. */
-void gru_backward(int64_t rows, int64_t steps, const float *grad, const float *h0, const float *out,
-                  const float *w, const float *saved, float *dgi, float *dh0, float *dw, float *db)
+/* The step's backward pass: from the gradient of its output g (H) and its input state hb,
+ * the gradient of the gate share dgib (3H) and, in dhb (H), of the input state; the
+ * weights' gradients accumulate per lane. */
+static inline void step_backward(const vf *g, const vf *hb, const vf_unaligned *keep, const float *w, vf *dgib,
+                                 vf *dhb, vf (*dw_lanes)[H], vf *db_lanes)
 {
-    vf gb[H], hb[H], dgh[G], dgib[G], dhb[H], dw_lanes[G][H], db_lanes[G];
+    vf dgh[G];
+    for (int k = 0; k < H; k++) {
+        vf r = keep[k], z = keep[H + k], n = keep[2 * H + k], ghn = keep[3 * H + k];
+        vf da = g[k] * (1.0f - z) * (1.0f - n * n);
+        dgh[k] = dgib[k] = da * ghn * r * (1.0f - r);
+        dgh[H + k] = dgib[H + k] = g[k] * (hb[k] - n) * z * (1.0f - z);
+        dgib[2 * H + k] = da;
+        dgh[2 * H + k] = da * r;
+        dhb[k] = g[k] * z;
+    }
+    for (int j = 0; j < G; j++) {
+        for (int k = 0; k < H; k++) {
+            dhb[k] += dgh[j] * w[j * H + k];
+            dw_lanes[j][k] += dgh[j] * hb[k];
+        }
+        db_lanes[j] += dgh[j];
+    }
+}
+
+static void clear_lanes(vf (*dw_lanes)[H], vf *db_lanes)
+{
     for (int j = 0; j < G; j++) {
         db_lanes[j] = splat(0.0f);
         for (int k = 0; k < H; k++)
             dw_lanes[j][k] = splat(0.0f);
     }
-    for (int64_t r0 = 0; r0 < rows; r0 += LANES) {
-        int count = rows - r0 < LANES ? (int)(rows - r0) : LANES;
-        for (int k = 0; k < H; k++)
-            dhb[k] = splat(0.0f); /* the state's gradient from later steps */
-        for (int64_t t = steps - 1; t >= 0; t--) {
-            const vf_unaligned *keep = (const vf_unaligned *)(saved + ((r0 / LANES) * steps + t) * SAVED * LANES);
-            load_block(grad + t * H, steps * H, r0, count, H, gb); /* missing lanes have zero gradient */
-            if (t > 0)
-                load_block(out + (t - 1) * H, steps * H, r0, count, H, hb);
-            else
-                load_block(h0, H, r0, count, H, hb);
-            for (int k = 0; k < H; k++) {
-                vf r = keep[k], z = keep[H + k], n = keep[2 * H + k], ghn = keep[3 * H + k], g = gb[k] + dhb[k];
-                vf da = g * (1.0f - z) * (1.0f - n * n);
-                dgh[k] = dgib[k] = da * ghn * r * (1.0f - r);
-                dgh[H + k] = dgib[H + k] = g * (hb[k] - n) * z * (1.0f - z);
-                dgib[2 * H + k] = da;
-                dgh[2 * H + k] = da * r;
-                dhb[k] = g * z;
-            }
-            for (int j = 0; j < G; j++) {
-                for (int k = 0; k < H; k++) {
-                    dhb[k] += dgh[j] * w[j * H + k];
-                    dw_lanes[j][k] += dgh[j] * hb[k];
-                }
-                db_lanes[j] += dgh[j];
-            }
-            store_block(dgib, r0, count, G, steps * G, dgi + t * G);
-        }
-        store_block(dhb, r0, count, H, H, dh0);
-    }
+}
+
+static void sum_lanes(vf (*dw_lanes)[H], const vf *db_lanes, float *dw, float *db)
+{
     for (int j = 0; j < G; j++) {
         db[j] = 0.0f;
         for (int k = 0; k < H; k++)
@@ -154,4 +137,123 @@ void gru_backward(int64_t rows, int64_t steps, const float *grad, const float *h
                 dw[j * H + k] += dw_lanes[j][k][l];
         }
     }
+}
+
+static inline vf_unaligned *kept(float *saved, int64_t index) { return (vf_unaligned *)(saved + index * SAVED * LANES); }
+
+/* gi (rows, steps, 3H), h0 (rows, H), out (rows, steps, H); saved: NULL (no backward
+ * pass to come) or ceil(rows / LANES) * steps * SAVED * LANES floats. */
+void gru_forward(int64_t rows, int64_t steps, const float *gi, const float *h0, const float *w, const float *b,
+                 float *out, float *saved)
+{
+    vf hb[H], gib[G];
+    for (int64_t r0 = 0; r0 < rows; r0 += LANES) {
+        int count = rows - r0 < LANES ? (int)(rows - r0) : LANES;
+        load_block(h0, H, r0, count, H, hb);
+        for (int64_t t = 0; t < steps; t++) {
+            load_block(gi + t * G, steps * G, r0, count, G, gib);
+            step_forward(gib, hb, w, b, saved ? kept(saved, (r0 / LANES) * steps + t) : 0);
+            store_block(hb, r0, count, H, steps * H, out + t * H);
+        }
+    }
+}
+
+/* Gradients from the outputs', grad (rows, steps, H): dgi (rows, steps, 3H) and dh0
+ * (rows, H) per row, dw (3H x H) and db (3H) summed over rows and steps. h0 and out are
+ * the forward pass's, saved what it kept. */
+void gru_backward(int64_t rows, int64_t steps, const float *grad, const float *h0, const float *out,
+                  const float *w, float *saved, float *dgi, float *dh0, float *dw, float *db)
+{
+    vf g[H], hb[H], dgib[G], dhb[H], dw_lanes[G][H], db_lanes[G];
+    clear_lanes(dw_lanes, db_lanes);
+    for (int64_t r0 = 0; r0 < rows; r0 += LANES) {
+        int count = rows - r0 < LANES ? (int)(rows - r0) : LANES;
+        for (int k = 0; k < H; k++)
+            dhb[k] = splat(0.0f); /* the state's gradient from later steps */
+        for (int64_t t = steps - 1; t >= 0; t--) {
+            load_block(grad + t * H, steps * H, r0, count, H, g); /* missing lanes have zero gradient */
+            for (int k = 0; k < H; k++)
+                g[k] += dhb[k];
+            if (t > 0)
+                load_block(out + (t - 1) * H, steps * H, r0, count, H, hb);
+            else
+                load_block(h0, H, r0, count, H, hb);
+            step_backward(g, hb, kept(saved, (r0 / LANES) * steps + t), w, dgib, dhb, dw_lanes, db_lanes);
+            store_block(dgib, r0, count, G, steps * G, dgi + t * G);
+        }
+        store_block(dhb, r0, count, H, H, dh0);
+    }
+    sum_lanes(dw_lanes, db_lanes, dw, db);
+}
+
+/* One step on the directed edges of `graphs` graphs of `nodes` nodes and `edges` edges
+ * (senders[e] -> receivers[e]), rows graph-major: the gate share of edge e is its own,
+ * edge_gates (rows, 3H), plus its sender's and its receiver's, ends (graphs, nodes, 2,
+ * 3H) channels 0 and 1; out (rows, H) the new states and summed (graphs, nodes, H) their
+ * sums at the receivers. One pass for what would be a gather, an add, the step and a
+ * scatter; saved as for gru_forward with one step. */
+void gru_edge_forward(int64_t graphs, int64_t edges, int64_t nodes, const int64_t *senders,
+                      const int64_t *receivers, const float *edge_gates, const float *ends, const float *h,
+                      const float *w, const float *b, float *out, float *summed, float *saved)
+{
+    const int64_t rows = graphs * edges;
+    vf hb[H], gib[G];
+    memset(summed, 0, sizeof(float) * graphs * nodes * H);
+    for (int64_t r0 = 0; r0 < rows; r0 += LANES) {
+        int count = rows - r0 < LANES ? (int)(rows - r0) : LANES;
+        load_block(h, H, r0, count, H, hb);
+        load_block(edge_gates, G, r0, count, G, gib);
+        for (int l = 0; l < count; l++) {
+            int64_t graph = (r0 + l) / edges, e = (r0 + l) % edges;
+            const float *from = ends + ((graph * nodes + senders[e]) * 2) * G;
+            const float *to = ends + ((graph * nodes + receivers[e]) * 2 + 1) * G;
+            for (int c = 0; c < G; c++)
+                gib[c][l] += from[c] + to[c];
+        }
+        step_forward(gib, hb, w, b, saved ? kept(saved, r0 / LANES) : 0);
+        store_block(hb, r0, count, H, H, out);
+        for (int l = 0; l < count; l++) {
+            int64_t graph = (r0 + l) / edges, e = (r0 + l) % edges;
+            float *at = summed + (graph * nodes + receivers[e]) * H;
+            for (int k = 0; k < H; k++)
+                at[k] += hb[k][l];
+        }
+    }
+}
+
+/* Its backward pass, from the gradients of out (grad) and of summed (grad_summed):
+ * d_edge_gates (rows, 3H), d_ends (graphs, nodes, 2, 3H), dh (rows, H), dw and db. */
+void gru_edge_backward(int64_t graphs, int64_t edges, int64_t nodes, const int64_t *senders,
+                       const int64_t *receivers, const float *grad, const float *grad_summed, const float *h,
+                       const float *w, float *saved, float *d_edge_gates, float *d_ends, float *dh, float *dw,
+                       float *db)
+{
+    const int64_t rows = graphs * edges;
+    vf g[H], hb[H], dgib[G], dhb[H], dw_lanes[G][H], db_lanes[G];
+    clear_lanes(dw_lanes, db_lanes);
+    memset(d_ends, 0, sizeof(float) * graphs * nodes * 2 * G);
+    for (int64_t r0 = 0; r0 < rows; r0 += LANES) {
+        int count = rows - r0 < LANES ? (int)(rows - r0) : LANES;
+        load_block(grad, H, r0, count, H, g);
+        load_block(h, H, r0, count, H, hb);
+        for (int l = 0; l < count; l++) {
+            int64_t graph = (r0 + l) / edges, e = (r0 + l) % edges;
+            const float *at = grad_summed + (graph * nodes + receivers[e]) * H;
+            for (int k = 0; k < H; k++)
+                g[k][l] += at[k];
+        }
+        step_backward(g, hb, kept(saved, r0 / LANES), w, dgib, dhb, dw_lanes, db_lanes);
+        store_block(dgib, r0, count, G, G, d_edge_gates);
+        store_block(dhb, r0, count, H, H, dh);
+        for (int l = 0; l < count; l++) {
+            int64_t graph = (r0 + l) / edges, e = (r0 + l) % edges;
+            float *from = d_ends + ((graph * nodes + senders[e]) * 2) * G;
+            float *to = d_ends + ((graph * nodes + receivers[e]) * 2 + 1) * G;
+            for (int c = 0; c < G; c++) {
+                from[c] += dgib[c][l];
+                to[c] += dgib[c][l];
+            }
+        }
+    }
+    sum_lanes(dw_lanes, db_lanes, dw, db);
 }

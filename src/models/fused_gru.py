@@ -1,4 +1,5 @@
-"""``EdgeGRU``'s time steps as one C loop over the rows, forward and backward.
+"""``EdgeGRU``'s time steps as one C loop over the rows, forward and backward; on graph
+edges, with the gather of the end nodes' gate shares and the sum at the receivers.
 
 With a hidden state of six channels, torch's version of a step is a dozen element-wise
 operations and two matrix products too thin for the BLAS (K = 6), each a pass over
@@ -6,7 +7,10 @@ memory with its own dispatch, and autograd adds one backward node per operation 
 zero-filled copies for every gate slice; over a window, the library's time loop does
 the same per step. ``fused_gru.c`` does a row's gates, states and gradients in
 registers instead, all steps of a block of rows at once: on the plate's 5,040 edge
-rows a step takes about a fifth of the time, forward and backward.
+rows a step takes about a fifth of the time, forward and backward. On a graph
+(``edge_step``, a message-passing step of Piers on the meshes) the same pass also
+gathers each edge's end-node gate shares and sums the new states at the receivers,
+which the sparse products of ``EdgeIndex`` otherwise do as separate passes.
 
 The kernel is compiled here on first use, once per hidden size, with the C compiler of
 the machine (``$CC``, else ``cc``) for its own CPU, into a per-user folder of the
@@ -38,6 +42,12 @@ FLAGS = ["-O3", "-march=native", "-std=gnu11", "-shared", "-fPIC"]
 SAVED_PER_ROW = 4  # r, z, n and the candidate's hidden share, per hidden channel
 
 _pointer, _count = ctypes.c_void_p, ctypes.c_int64
+KERNELS = [  # entry points of fused_gru.c: name, integer arguments, then pointers
+    ("gru_forward", 2, 6),
+    ("gru_backward", 2, 9),
+    ("gru_edge_forward", 3, 10),
+    ("gru_edge_backward", 3, 12),
+]
 
 
 @functools.cache
@@ -49,9 +59,9 @@ def library(hidden: int) -> ctypes.CDLL | None:
     except (OSError, RuntimeError) as exc:
         log.warning(f"{SOURCE.name} not built ({exc}): the GRU steps run as torch operations")
         return None
-    lib.gru_forward.argtypes = [_count, _count] + [_pointer] * 6
-    lib.gru_backward.argtypes = [_count, _count] + [_pointer] * 9
-    lib.gru_forward.restype = lib.gru_backward.restype = None
+    for name, counts, pointers in KERNELS:
+        getattr(lib, name).argtypes = [_count] * counts + [_pointer] * pointers
+        getattr(lib, name).restype = None
     return lib
 
 
@@ -123,3 +133,49 @@ def sequence(
     if torch.is_grad_enabled() and any(t.requires_grad for t in (gates, h0, weight, bias)):
         return _Sequence.apply(lib, gates, h0, weight, bias)
     return _forward(lib, gates, h0, weight, bias, keep=False)[0]
+
+
+def _edge_forward(lib, edges, edge_gates, ends, h, weight, bias, keep: bool):
+    graphs, n_edges = h.shape[0], h.shape[1]
+    out, summed = torch.empty_like(h), h.new_empty(graphs, edges.n_nodes, h.shape[-1])
+    saved = h.new_empty(-(-graphs * n_edges // LANES) * LANES * SAVED_PER_ROW * h.shape[-1]) if keep else None
+    tensors = (edges.senders, edges.receivers, edge_gates, ends, h, weight, bias, out, summed, saved)
+    lib.gru_edge_forward(graphs, n_edges, edges.n_nodes, *map(_address, tensors))
+    return out, summed, saved
+
+
+class _EdgeStep(torch.autograd.Function):
+    @staticmethod
+    def forward(ctx, lib, edges, edge_gates, ends, h, weight, bias):
+        out, summed, saved = _edge_forward(lib, edges, edge_gates, ends, h, weight, bias, keep=True)
+        ctx.lib, ctx.edges = lib, edges
+        ctx.save_for_backward(h, weight, saved)
+        return out, summed
+
+    @staticmethod
+    @torch.autograd.function.once_differentiable
+    def backward(ctx, grad, grad_summed):
+        h, weight, saved = ctx.saved_tensors
+        edges = ctx.edges
+        grad = torch.zeros_like(h) if grad is None else grad.contiguous()
+        grad_summed = (
+            h.new_zeros(h.shape[0], edges.n_nodes, h.shape[-1]) if grad_summed is None else grad_summed.contiguous()
+        )
+        d_edge_gates = h.new_empty(*h.shape[:-1], weight.shape[0])
+        d_ends = h.new_empty(h.shape[0], edges.n_nodes, 2, weight.shape[0])
+        d_h, d_weight, d_bias = torch.empty_like(h), torch.empty_like(weight), weight.new_empty(weight.shape[0])
+        tensors = (edges.senders, edges.receivers, grad, grad_summed, h, weight, saved)
+        outputs = (d_edge_gates, d_ends, d_h, d_weight, d_bias)
+        ctx.lib.gru_edge_backward(h.shape[0], h.shape[1], edges.n_nodes, *map(_address, tensors + outputs))
+        return None, None, *outputs
+
+
+def edge_step(lib: ctypes.CDLL, edges, edge_gates, ends, h, weight, bias) -> tuple[torch.Tensor, torch.Tensor]:
+    """One step on a graph's directed edges ``edges`` (an ``EdgeIndex``) for ``B`` graphs:
+    the new states ``(B, E, H)`` and their sums at the receivers ``(B, N, H)``, the gate
+    share of each edge being its own ``edge_gates (B, E, 3H)`` plus its sender's and its
+    receiver's from ``ends (B, N, 2, 3H)`` (``EdgeIndex.from_ends``)."""
+    edge_gates, ends, h, weight, bias = (t.contiguous() for t in (edge_gates, ends, h, weight, bias))
+    if torch.is_grad_enabled() and any(t.requires_grad for t in (edge_gates, ends, h, weight, bias)):
+        return _EdgeStep.apply(lib, edges, edge_gates, ends, h, weight, bias)
+    return _edge_forward(lib, edges, edge_gates, ends, h, weight, bias, keep=False)[:2]

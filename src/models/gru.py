@@ -18,6 +18,7 @@ import torch
 from torch import nn
 
 from src.models import fused_gru
+from src.models.incidence import EdgeIndex
 
 
 class EdgeGRU(nn.GRU):
@@ -46,6 +47,18 @@ class EdgeGRU(nn.GRU):
             return self.torch_cell(input_gates, h)
         rows = h.numel() // self.hidden_size
         return self._fused(lib, input_gates.reshape(rows, 1, -1), h.reshape(rows, -1)).view_as(h)
+
+    def edge_step(
+        self, edge_gates: torch.Tensor, ends: torch.Tensor, h: torch.Tensor, edges: EdgeIndex
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """``cell`` on graph edges whose gate share is their own ``edge_gates (B, E, 3
+        hidden)`` plus their end nodes' ``ends (B, N, 2, 3 hidden)`` (``EdgeIndex.from_ends``):
+        the new states ``h (B, E, hidden)`` and their sums at the receivers ``(B, N, hidden)``."""
+        lib = self._kernel(edge_gates, ends, h)
+        if lib is None or h.dim() != 3 or edge_gates.shape[:-1] != h.shape[:-1]:
+            new = self.cell(edge_gates + edges.from_ends(ends), h)
+            return new, edges.aggregate(new)
+        return fused_gru.edge_step(lib, edges, edge_gates, ends, h, self.weight_hh_l0, self.bias_hh_l0)
 
     def _kernel(self, *tensors: torch.Tensor):
         covered = self.fused and fused_gru.covers(*tensors, self.weight_hh_l0)

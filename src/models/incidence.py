@@ -51,6 +51,12 @@ class EdgeIndex:
     """The directed edges ``senders[e] -> receivers[e]`` of a graph of ``n_nodes``."""
 
     def __init__(self, senders: torch.Tensor, receivers: torch.Tensor, n_nodes: int) -> None:
+        # contiguous int64, and in range on the CPU: the fused GRU kernel reads them as raw arrays
+        senders, receivers = (i.to(torch.int64).contiguous() for i in (senders, receivers))
+        for name, index in (("senders", senders), ("receivers", receivers)):
+            cpu = index.device.type == "cpu"
+            if cpu and index.numel() and not (0 <= int(index.min()) and int(index.max()) < n_nodes):
+                raise ValueError(f"EdgeIndex: {name} outside 0..{n_nodes - 1}")
         self.senders, self.receivers, self.n_nodes = senders, receivers, n_nodes
         self.n_edges = senders.shape[0]
         # Per move: the node-space column each edge row reads (several columns are summed)

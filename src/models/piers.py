@@ -64,8 +64,8 @@ class Piers(nn.Module):
         z = self.encode(x.node)
         for _ in range(self.message_passing):
             ends = torch.matmul(z, ends_w.t()).unflatten(-1, (2, -1))  # (B, N, 2, 3 hidden)
-            hidden = self.gru.cell(edge_gates + x.edges.from_ends(ends), hidden)
-            z = self._node_update(x, z, hidden)
+            hidden, summed = self.gru.edge_step(edge_gates, ends, hidden, x.edges)
+            z = self._node_update(x, z, summed)
         return self.decoder(z), hidden
 
     def unroll(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -78,7 +78,7 @@ class Piers(nn.Module):
             return torch.stack(steps, 1), hidden
         z = self.encode(x.node)
         sequence = self._edge_sequence(x, z, hidden)  # (B, W, E, hidden)
-        z = self._node_update(x, z, sequence)
+        z = self._node_update(x, z, x.edges.aggregate(sequence))
         return self.decoder(z), sequence[:, -1]
 
     def _edge_sequence(self, x: StepInputs, z: torch.Tensor, hidden: torch.Tensor) -> torch.Tensor:
@@ -91,9 +91,8 @@ class Piers(nn.Module):
         out, _ = self.gru(gru_in, hidden.reshape(1, b * e, -1))
         return out.reshape(b, e, w, -1).transpose(1, 2)
 
-    def _node_update(self, x: StepInputs, z: torch.Tensor, hidden: torch.Tensor) -> torch.Tensor:
-        """Eq. 10: the new node state from the old, the loads, the summed messages and
-        the global attributes; works with or without a time axis."""
-        summed = x.edges.aggregate(hidden)
+    def _node_update(self, x: StepInputs, z: torch.Tensor, summed: torch.Tensor) -> torch.Tensor:
+        """Eq. 10: the new node state from the old, the loads, the messages summed at each
+        node and the global attributes; works with or without a time axis."""
         glob = x.globals[..., None, :].expand(*z.shape[:-1], x.globals.shape[-1])
         return self.node_update(torch.cat([z, x.force, summed, glob], dim=-1))
