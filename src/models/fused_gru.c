@@ -186,6 +186,12 @@ void gru_backward(int64_t rows, int64_t steps, const float *grad, const float *h
     sum_lanes(dw_lanes, db_lanes, dw, db);
 }
 
+/* The row, in a (graphs, nodes) array, of the end node `index` names for edge row `row`. */
+static inline int64_t end_node(const int64_t *index, int64_t row, int64_t edges, int64_t nodes)
+{
+    return (row / edges) * nodes + index[row % edges];
+}
+
 /* One step on the directed edges of `graphs` graphs of `nodes` nodes and `edges` edges
  * (senders[e] -> receivers[e]), rows graph-major: the gate share of edge e is its own,
  * edge_gates (rows, 3H), plus its sender's and its receiver's, ends (graphs, nodes, 2,
@@ -204,17 +210,15 @@ void gru_edge_forward(int64_t graphs, int64_t edges, int64_t nodes, const int64_
         load_block(h, H, r0, count, H, hb);
         load_block(edge_gates, G, r0, count, G, gib);
         for (int l = 0; l < count; l++) {
-            int64_t graph = (r0 + l) / edges, e = (r0 + l) % edges;
-            const float *from = ends + ((graph * nodes + senders[e]) * 2) * G;
-            const float *to = ends + ((graph * nodes + receivers[e]) * 2 + 1) * G;
+            const float *from = ends + end_node(senders, r0 + l, edges, nodes) * 2 * G;
+            const float *to = ends + (end_node(receivers, r0 + l, edges, nodes) * 2 + 1) * G;
             for (int c = 0; c < G; c++)
                 gib[c][l] += from[c] + to[c];
         }
         step_forward(gib, hb, w, b, saved ? kept(saved, r0 / LANES) : 0);
         store_block(hb, r0, count, H, H, out);
         for (int l = 0; l < count; l++) {
-            int64_t graph = (r0 + l) / edges, e = (r0 + l) % edges;
-            float *at = summed + (graph * nodes + receivers[e]) * H;
+            float *at = summed + end_node(receivers, r0 + l, edges, nodes) * H;
             for (int k = 0; k < H; k++)
                 at[k] += hb[k][l];
         }
@@ -237,8 +241,7 @@ void gru_edge_backward(int64_t graphs, int64_t edges, int64_t nodes, const int64
         load_block(grad, H, r0, count, H, g);
         load_block(h, H, r0, count, H, hb);
         for (int l = 0; l < count; l++) {
-            int64_t graph = (r0 + l) / edges, e = (r0 + l) % edges;
-            const float *at = grad_summed + (graph * nodes + receivers[e]) * H;
+            const float *at = grad_summed + end_node(receivers, r0 + l, edges, nodes) * H;
             for (int k = 0; k < H; k++)
                 g[k][l] += at[k];
         }
@@ -246,9 +249,8 @@ void gru_edge_backward(int64_t graphs, int64_t edges, int64_t nodes, const int64
         store_block(dgib, r0, count, G, G, d_edge_gates);
         store_block(dhb, r0, count, H, H, dh);
         for (int l = 0; l < count; l++) {
-            int64_t graph = (r0 + l) / edges, e = (r0 + l) % edges;
-            float *from = d_ends + ((graph * nodes + senders[e]) * 2) * G;
-            float *to = d_ends + ((graph * nodes + receivers[e]) * 2 + 1) * G;
+            float *from = d_ends + end_node(senders, r0 + l, edges, nodes) * 2 * G;
+            float *to = d_ends + (end_node(receivers, r0 + l, edges, nodes) * 2 + 1) * G;
             for (int c = 0; c < G; c++) {
                 from[c] += dgib[c][l];
                 to[c] += dgib[c][l];
