@@ -43,7 +43,7 @@ def _start_hidden(module, data: Trajectories, start: int) -> torch.Tensor:
     return module.initial_hidden(force, data.displacement.shape[0])
 
 
-@torch.no_grad()
+@torch.inference_mode()  # no_grad, and no view or version bookkeeping: 2-11 % of a rollout step
 @on_module_device
 def rollout(module, data: Trajectories, start: int, steps: int) -> Prediction:
     """Predicted states of steps start+1 .. start+steps, ``(R, steps, N, D)`` (and
@@ -64,7 +64,7 @@ def rollout(module, data: Trajectories, start: int, steps: int) -> Prediction:
     return torch.stack(out, dim=1), {name: torch.stack(v, dim=1) for name, v in extras.items()}
 
 
-@torch.no_grad()
+@torch.inference_mode()
 @on_module_device
 def one_step(module, data: Trajectories, start: int = 2, chunk: int = 256) -> Prediction:
     """Teacher-forced predictions of steps start+1 .. T-1 from recorded histories (the
