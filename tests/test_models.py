@@ -72,22 +72,27 @@ def _needs_kernel() -> None:
 
 
 @pytest.mark.parametrize(
-    "steps, dtype, tol",
-    [(1, torch.float64, 1e-12), (1, torch.float32, 1e-5), (7, torch.float32, 1e-5)],
-    ids=["torch-step", "fused-step", "fused-sequence"],
+    "steps, dtype, tol, hidden",
+    [
+        (1, torch.float64, 1e-12, 6),
+        (1, torch.float32, 1e-5, 6),
+        (7, torch.float32, 1e-5, 6),
+        (7, torch.float32, 1e-5, 17),
+    ],
+    ids=["torch-step", "fused-step", "fused-sequence", "fused-sequence-wide"],
 )
-def test_the_edge_gru_matches_the_library_gru_in_values_and_gradients(steps, dtype, tol):
+def test_the_edge_gru_matches_the_library_gru_in_values_and_gradients(steps, dtype, tol, hidden):
     """In float64 a step runs as EdgeGRU's torch operations (longer sequences go to the
     library itself), in float32 as its C kernel (50 rows: three full blocks of 16 and a
-    partial one)."""
+    partial one; 17 channels move as one transposed chunk of 16 and one lane by lane)."""
     from src.models.gru import EdgeGRU
 
     if dtype == torch.float32:
         _needs_kernel()
     torch.manual_seed(0)
-    gru = EdgeGRU(11, 6).to(dtype)
+    gru = EdgeGRU(11, hidden).to(dtype)
     x = torch.randn(50, steps, 11, dtype=dtype, requires_grad=True)
-    h0 = torch.randn(1, 50, 6, dtype=dtype, requires_grad=True)
+    h0 = torch.randn(1, 50, hidden, dtype=dtype, requires_grad=True)
     results = []
     for forward in (gru.forward, lambda a, b: torch.nn.GRU.forward(gru, a, b)):
         gru.zero_grad()

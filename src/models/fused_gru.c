@@ -49,11 +49,49 @@ static inline vf exp_lanes(vf x)
 
 static inline vf sigmoid(vf x) { return 1.0f / (1.0f + exp_lanes(-x)); }
 
+#if LANES == 16
+/* m[i] = column i of the 16 x 16 matrix whose rows were m[0..15]: four rounds, each
+ * swapping one bit of the row index with the same bit of the lane index. */
+static inline void transpose16(vf *m)
+{
+    static const vi low[4] = {
+        {0, 1, 2, 3, 4, 5, 6, 7, 16, 17, 18, 19, 20, 21, 22, 23},
+        {0, 1, 2, 3, 16, 17, 18, 19, 8, 9, 10, 11, 24, 25, 26, 27},
+        {0, 1, 16, 17, 4, 5, 20, 21, 8, 9, 24, 25, 12, 13, 28, 29},
+        {0, 16, 2, 18, 4, 20, 6, 22, 8, 24, 10, 26, 12, 28, 14, 30},
+    };
+    static const vi high[4] = {
+        {8, 9, 10, 11, 12, 13, 14, 15, 24, 25, 26, 27, 28, 29, 30, 31},
+        {4, 5, 6, 7, 20, 21, 22, 23, 12, 13, 14, 15, 28, 29, 30, 31},
+        {2, 3, 18, 19, 6, 7, 22, 23, 10, 11, 26, 27, 14, 15, 30, 31},
+        {1, 17, 3, 19, 5, 21, 7, 23, 9, 25, 11, 27, 13, 29, 15, 31},
+    };
+    for (int round = 0, bit = 8; round < 4; round++, bit /= 2)
+        for (int i = 0; i < 16; i++)
+            if (!(i & bit)) {
+                vf a = m[i], c = m[i + bit];
+                m[i] = __builtin_shuffle(a, c, low[round]);
+                m[i + bit] = __builtin_shuffle(a, c, high[round]);
+            }
+}
+#define FULL_CHUNKS 1
+#else
+#define FULL_CHUNKS 0
+#endif
+
 /* Rows [r0, r0 + count) of a strided (rows, width) array as width lane vectors,
- * missing lanes 0, and back. */
+ * missing lanes 0, and back. Whole blocks move 16 channels at a time as row vectors
+ * and one transpose (shuffles in registers); the rest lane by lane. */
 static inline void load_block(const float *src, int64_t stride, int64_t r0, int count, int width, vf *block)
 {
-    for (int c = 0; c < width; c++) {
+    int c = 0;
+    if (FULL_CHUNKS && count == LANES)
+        for (; c + LANES <= width; c += LANES) {
+            for (int l = 0; l < LANES; l++)
+                block[c + l] = *(const vf_unaligned *)(src + (r0 + l) * stride + c);
+            transpose16(block + c);
+        }
+    for (; c < width; c++) {
         block[c] = splat(0.0f);
         for (int l = 0; l < count; l++)
             block[c][l] = src[(r0 + l) * stride + c];
@@ -62,9 +100,18 @@ static inline void load_block(const float *src, int64_t stride, int64_t r0, int 
 
 static inline void store_block(const vf *block, int64_t r0, int count, int width, int64_t stride, float *dst)
 {
+    int c = 0;
+    if (FULL_CHUNKS && count == LANES)
+        for (; c + LANES <= width; c += LANES) {
+            vf rows[LANES];
+            memcpy(rows, block + c, sizeof rows);
+            transpose16(rows);
+            for (int l = 0; l < LANES; l++)
+                *(vf_unaligned *)(dst + (r0 + l) * stride + c) = rows[l];
+        }
     for (int l = 0; l < count; l++)
-        for (int c = 0; c < width; c++)
-            dst[(r0 + l) * stride + c] = block[c][l];
+        for (int k = c; k < width; k++)
+            dst[(r0 + l) * stride + k] = block[k][l];
 }
 
 /* One step of a block: the state hb (H lane vectors) from the input's gate share gib
@@ -186,10 +233,20 @@ void gru_backward(int64_t rows, int64_t steps, const float *grad, const float *h
     sum_lanes(dw_lanes, db_lanes, dw, db);
 }
 
-/* The row, in a (graphs, nodes) array, of the end node `index` names for edge row `row`. */
-static inline int64_t end_node(const int64_t *index, int64_t row, int64_t edges, int64_t nodes)
+/* The rows, in a (graphs, nodes) array, of the sender and receiver of edge rows
+ * [r0, r0 + count), rows graph-major over `edges` edges per graph: one division per block. */
+static inline void block_ends(const int64_t *senders, const int64_t *receivers, int64_t r0, int count,
+                              int64_t edges, int64_t nodes, int64_t *from, int64_t *to)
 {
-    return (row / edges) * nodes + index[row % edges];
+    int64_t graph = r0 / edges, e = r0 % edges;
+    for (int l = 0; l < count; l++) {
+        from[l] = graph * nodes + senders[e];
+        to[l] = graph * nodes + receivers[e];
+        if (++e == edges) {
+            e = 0;
+            graph++;
+        }
+    }
 }
 
 /* One step on the directed edges of `graphs` graphs of `nodes` nodes and `edges` edges
@@ -204,23 +261,27 @@ void gru_edge_forward(int64_t graphs, int64_t edges, int64_t nodes, const int64_
 {
     const int64_t rows = graphs * edges;
     vf hb[H], gib[G];
+    float rows_gates[LANES * G];
+    int64_t from[LANES], to[LANES];
     memset(summed, 0, sizeof(float) * graphs * nodes * H);
     for (int64_t r0 = 0; r0 < rows; r0 += LANES) {
         int count = rows - r0 < LANES ? (int)(rows - r0) : LANES;
+        block_ends(senders, receivers, r0, count, edges, nodes, from, to);
         load_block(h, H, r0, count, H, hb);
-        load_block(edge_gates, G, r0, count, G, gib);
+        /* the gate shares summed row by row (contiguous, vectorised), then transposed once */
         for (int l = 0; l < count; l++) {
-            const float *from = ends + end_node(senders, r0 + l, edges, nodes) * 2 * G;
-            const float *to = ends + (end_node(receivers, r0 + l, edges, nodes) * 2 + 1) * G;
+            const float *own = edge_gates + (r0 + l) * G, *sender = ends + from[l] * 2 * G;
+            const float *receiver = ends + (to[l] * 2 + 1) * G;
             for (int c = 0; c < G; c++)
-                gib[c][l] += from[c] + to[c];
+                rows_gates[l * G + c] = own[c] + sender[c] + receiver[c];
         }
+        load_block(rows_gates, G, 0, count, G, gib);
         step_forward(gib, hb, w, b, saved ? kept(saved, r0 / LANES) : 0);
         store_block(hb, r0, count, H, H, out);
         for (int l = 0; l < count; l++) {
-            float *at = summed + end_node(receivers, r0 + l, edges, nodes) * H;
+            float *at = summed + to[l] * H;
             for (int k = 0; k < H; k++)
-                at[k] += hb[k][l];
+                at[k] += out[(r0 + l) * H + k];
         }
     }
 }
@@ -234,26 +295,29 @@ void gru_edge_backward(int64_t graphs, int64_t edges, int64_t nodes, const int64
 {
     const int64_t rows = graphs * edges;
     vf g[H], hb[H], dgib[G], dhb[H], dw_lanes[G][H], db_lanes[G];
+    float rows_grad[LANES * H];
+    int64_t from[LANES], to[LANES];
     clear_lanes(dw_lanes, db_lanes);
     memset(d_ends, 0, sizeof(float) * graphs * nodes * 2 * G);
     for (int64_t r0 = 0; r0 < rows; r0 += LANES) {
         int count = rows - r0 < LANES ? (int)(rows - r0) : LANES;
-        load_block(grad, H, r0, count, H, g);
-        load_block(h, H, r0, count, H, hb);
+        block_ends(senders, receivers, r0, count, edges, nodes, from, to);
         for (int l = 0; l < count; l++) {
-            const float *at = grad_summed + end_node(receivers, r0 + l, edges, nodes) * H;
+            const float *own = grad + (r0 + l) * H, *at = grad_summed + to[l] * H;
             for (int k = 0; k < H; k++)
-                g[k][l] += at[k];
+                rows_grad[l * H + k] = own[k] + at[k];
         }
+        load_block(rows_grad, H, 0, count, H, g);
+        load_block(h, H, r0, count, H, hb);
         step_backward(g, hb, kept(saved, r0 / LANES), w, dgib, dhb, dw_lanes, db_lanes);
         store_block(dgib, r0, count, G, G, d_edge_gates);
         store_block(dhb, r0, count, H, H, dh);
         for (int l = 0; l < count; l++) {
-            float *from = d_ends + end_node(senders, r0 + l, edges, nodes) * 2 * G;
-            float *to = d_ends + (end_node(receivers, r0 + l, edges, nodes) * 2 + 1) * G;
+            const float *share = d_edge_gates + (r0 + l) * G;
+            float *sender = d_ends + from[l] * 2 * G, *receiver = d_ends + (to[l] * 2 + 1) * G;
             for (int c = 0; c < G; c++) {
-                from[c] += dgib[c][l];
-                to[c] += dgib[c][l];
+                sender[c] += share[c];
+                receiver[c] += share[c];
             }
         }
     }

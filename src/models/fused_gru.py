@@ -14,7 +14,8 @@ which the sparse products of ``EdgeIndex`` otherwise do as separate passes.
 
 The kernel is compiled here on first use, once per hidden size, with the C compiler of
 the machine (``$CC``, else ``cc``) for its own CPU, into a per-user folder of the
-system's temporary directory (compiling takes about a second). Without a compiler, or
+system's temporary directory (compiling takes about a second), keyed by the source,
+compiler, flags and the CPU's instruction set. Without a compiler, or
 for tensors it does not cover (not float32 on the CPU), callers get ``None`` from
 ``library`` and use torch's operations; ``tests/test_models.py`` checks the two against
 each other in values and gradients.
@@ -73,7 +74,11 @@ def _build(hidden: int) -> Path:
         raise RuntimeError(f"no C compiler: {os.environ.get('CC', 'cc')} is not on the PATH")
     flags = [*FLAGS, f"-DHIDDEN={hidden}", f"-DLANES={LANES}"]
     version = subprocess.run([compiler, "--version"], capture_output=True, text=True).stdout
-    key = hashlib.sha256("\n".join([SOURCE.read_text(), compiler, version, *flags]).encode()).hexdigest()[:16]
+    # -march=native means another instruction set on another CPU: the predefined macros
+    # name it, so a temporary folder shared between machines never serves a foreign build.
+    target = [compiler, "-march=native", "-dM", "-E", "-x", "c", os.devnull]
+    cpu = subprocess.run(target, capture_output=True, text=True).stdout
+    key = hashlib.sha256("\n".join([SOURCE.read_text(), compiler, version, cpu, *flags]).encode()).hexdigest()[:16]
     folder = Path(tempfile.gettempdir()) / f"piers-kernels-{os.getuid()}"
     target = folder / f"fused_gru_{hidden}_{key}.so"
     if not target.exists():
