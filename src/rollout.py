@@ -9,6 +9,7 @@ step. Displacements stay in float64.
 """
 from __future__ import annotations
 
+import contextlib
 import functools
 
 import torch
@@ -34,6 +35,21 @@ def on_module_device(predict):
     return wrapped
 
 
+@contextlib.contextmanager
+def denormals_flushed():
+    """Float subnormals read and written as zero on this thread while inside. Over
+    hundreds of steps states can decay into the subnormal range, where x86 arithmetic
+    takes a slow path (a 398-step cloth rollout: 0.83 x the time flushed); the values
+    changed are below 1.2e-38. Restores the previous mode, which torch has no getter for:
+    a subnormal survives the float conversion only when flushing is off."""
+    was_on = torch.tensor(1e-40, dtype=torch.float32).item() == 0.0
+    torch.set_flush_denormal(True)
+    try:
+        yield
+    finally:
+        torch.set_flush_denormal(was_on)
+
+
 def _loads(data: Trajectories, steps) -> torch.Tensor | None:
     return None if data.external_force is None else data.external_force[:, steps]
 
@@ -44,6 +60,7 @@ def _start_hidden(module, data: Trajectories, start: int) -> torch.Tensor:
 
 
 @torch.inference_mode()  # no_grad, and no view or version bookkeeping: 2-11 % of a rollout step
+@denormals_flushed()
 @on_module_device
 def rollout(module, data: Trajectories, start: int, steps: int) -> Prediction:
     """Predicted states of steps start+1 .. start+steps, ``(R, steps, N, D)`` (and
@@ -65,6 +82,7 @@ def rollout(module, data: Trajectories, start: int, steps: int) -> Prediction:
 
 
 @torch.inference_mode()
+@denormals_flushed()
 @on_module_device
 def one_step(module, data: Trajectories, start: int = 2, chunk: int = 256) -> Prediction:
     """Teacher-forced predictions of steps start+1 .. T-1 from recorded histories (the

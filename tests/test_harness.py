@@ -134,19 +134,52 @@ class Oracle(torch.nn.Module):
         return out, hidden
 
 
-def test_rollout_of_exact_accelerations_reproduces_the_ground_truth(tmp_path, data_dir):
+def _with_exact_accelerations(tmp_path, data_dir):
+    """A Piers module for the tiny beam, its test split and the split's recorded
+    accelerations, standardised as the network would output them."""
     cfg = run_config(tmp_path, data_dir, "model=piers")
     dm = datamodule(cfg)
     module = build_module(cfg, dm)
     module.attach(dm.graph, dm.statistics)
     test = dm.trajectories("test")
     d = test.displacement
-    steps = test.steps - 3
     exact = acceleration(d[:, 1:-2], d[:, 2:-1], d[:, 3:], dm.graph.dt)
-    module.net = Oracle(module.norm["acceleration"](exact))
-    pred, _ = rollout(module, test, 2, steps)
+    return module, test, module.norm["acceleration"](exact)
+
+
+def test_rollout_of_exact_accelerations_reproduces_the_ground_truth(tmp_path, data_dir):
+    module, test, exact = _with_exact_accelerations(tmp_path, data_dir)
+    d = test.displacement
+    module.net = Oracle(exact)
+    pred, _ = rollout(module, test, 2, test.steps - 3)
     # Only the float32 standardisation of the accelerations separates them.
     assert (pred - d[:, 3:]).abs().max() < 1e-6 * d.abs().max()
+
+
+def _flushing_subnormals() -> bool:
+    return torch.tensor(1e-40, dtype=torch.float32).item() == 0.0
+
+
+class FlushProbe(Oracle):
+    """An oracle that notes, at every step, whether subnormals are flushed."""
+
+    def step(self, inputs, hidden):
+        self.seen = [*getattr(self, "seen", []), _flushing_subnormals()]
+        return super().step(inputs, hidden)
+
+
+def test_rollouts_flush_subnormals_and_leave_the_mode_as_they_found_it(tmp_path, data_dir):
+    if not torch.set_flush_denormal(False):
+        pytest.skip("this CPU cannot flush subnormals")
+    module, test, exact = _with_exact_accelerations(tmp_path, data_dir)
+    try:
+        for before in (False, True):
+            torch.set_flush_denormal(before)
+            module.net = FlushProbe(exact)
+            rollout(module, test, 2, 3)
+            assert module.net.seen == [True] * 3 and _flushing_subnormals() == before
+    finally:
+        torch.set_flush_denormal(False)
 
 
 def test_loss_decreases_when_overfitting_one_batch(tmp_path, data_dir):
