@@ -226,35 +226,44 @@ def test_features_made_on_demand_equal_the_full_set(scene):
         assert features(*args, []) == {}
 
 
-def test_mlp_relu_copies_nothing_in_backward_and_runs_in_place_without_autograd():
+def test_mlp_runs_relu_in_place_and_copies_nothing_in_backward():
+    """On 3-D inputs, as the graphs feed it: gradients equal those of the plain layers
+    with out-of-place ReLUs, backward clones or copies no activation, and each ReLU
+    writes over its linear layer's output, with and without autograd."""
     from torch.utils._python_dispatch import TorchDispatchMode
 
-    from src.models.mlp import ReLU, mlp
+    from src.models.mlp import mlp
 
     class Copies(TorchDispatchMode):
         def __init__(self) -> None:
             super().__init__()
             self.sizes: list[int] = []
+            self.relu_in_place = 0
 
         def __torch_dispatch__(self, func, types, args=(), kwargs=None):
             if func in (torch.ops.aten.clone.default, torch.ops.aten.copy_.default):
                 self.sizes.append(args[0].numel())
+            self.relu_in_place += func is torch.ops.aten.relu_.default
             return func(*args, **(kwargs or {}))
 
     torch.manual_seed(0)
     net = mlp(5, 64, 2, 3)
-    plain = torch.nn.Sequential(*[torch.nn.ReLU() if isinstance(m, ReLU) else m for m in net])
+    plain = torch.nn.Sequential(*[torch.nn.ReLU() if isinstance(m, torch.nn.ReLU) else m for m in net])
     x = torch.randn(4, 50, 5, requires_grad=True)
-    out = net(x)
-    with Copies() as copies:
+    with Copies() as forward:
+        out = net(x)
+    with Copies() as backward:
         out.sum().backward()
-    assert not [n for n in copies.sizes if n >= 4 * 50 * 64]  # no activation-sized clone or copy
-    grads = [p.grad.clone() for p in net.parameters()]
+    assert forward.relu_in_place == 2
+    assert not [n for n in backward.sizes if n >= 4 * 50 * 64]  # no activation-sized clone or copy
+    grads = [p.grad.clone() for p in [*net.parameters(), x]]
     net.zero_grad()
-    plain(x).sum().backward()
-    for ours, reference in zip(grads, [p.grad for p in plain.parameters()]):
-        torch.testing.assert_close(ours, reference, rtol=0, atol=0)
-    with torch.no_grad():
-        hidden = net[0](x)
-        assert ReLU()(hidden).data_ptr() == hidden.data_ptr()
+    x.grad = None
+    reference = plain(x)
+    reference.sum().backward()
+    torch.testing.assert_close(out, reference, rtol=0, atol=0)
+    for ours, theirs in zip(grads, [p.grad for p in [*plain.parameters(), x]]):
+        torch.testing.assert_close(ours, theirs, rtol=0, atol=0)
+    with torch.no_grad(), Copies() as inference:
         torch.testing.assert_close(net(x), plain(x), rtol=0, atol=0)
+    assert inference.relu_in_place == 2
