@@ -35,14 +35,19 @@ def on_module_device(predict):
     return wrapped
 
 
+def flushing_subnormals() -> bool:
+    """Whether float subnormals are flushed to zero on this thread (torch has no getter:
+    a subnormal survives the float conversion only when flushing is off)."""
+    return torch.tensor(1e-40, dtype=torch.float32).item() == 0.0
+
+
 @contextlib.contextmanager
 def denormals_flushed():
     """Float subnormals read and written as zero on this thread while inside. Over
     hundreds of steps states can decay into the subnormal range, where x86 arithmetic
     takes a slow path (a 398-step cloth rollout: 0.83 x the time flushed); the values
-    changed are below 1.2e-38. Restores the previous mode, which torch has no getter for:
-    a subnormal survives the float conversion only when flushing is off."""
-    was_on = torch.tensor(1e-40, dtype=torch.float32).item() == 0.0
+    changed are below 1.2e-38. Restores the previous mode."""
+    was_on = flushing_subnormals()
     torch.set_flush_denormal(True)
     try:
         yield

@@ -19,7 +19,7 @@ from src.kinematics import acceleration
 from src.models.module import SimulatorModule
 from src.provenance import ROOT
 from src.reports.tables import REFERENCE, collect, write_tables
-from src.rollout import rollout
+from src.rollout import flushing_subnormals, rollout
 from src.run import build_module, check_checkpoint, signature, train_and_evaluate
 from tests.conftest import compose_config
 
@@ -156,15 +156,11 @@ def test_rollout_of_exact_accelerations_reproduces_the_ground_truth(tmp_path, da
     assert (pred - d[:, 3:]).abs().max() < 1e-6 * d.abs().max()
 
 
-def _flushing_subnormals() -> bool:
-    return torch.tensor(1e-40, dtype=torch.float32).item() == 0.0
-
-
 class FlushProbe(Oracle):
     """An oracle that notes, at every step, whether subnormals are flushed."""
 
     def step(self, inputs, hidden):
-        self.seen = [*getattr(self, "seen", []), _flushing_subnormals()]
+        self.seen = [*getattr(self, "seen", []), flushing_subnormals()]
         return super().step(inputs, hidden)
 
 
@@ -177,7 +173,7 @@ def test_rollouts_flush_subnormals_and_leave_the_mode_as_they_found_it(tmp_path,
             torch.set_flush_denormal(before)
             module.net = FlushProbe(exact)
             rollout(module, test, 2, 3)
-            assert module.net.seen == [True] * 3 and _flushing_subnormals() == before
+            assert module.net.seen == [True] * 3 and flushing_subnormals() == before
     finally:
         torch.set_flush_denormal(False)
 

@@ -18,6 +18,9 @@
 #if !defined(HIDDEN) || !defined(LANES)
 #error "compile with -DHIDDEN=<hidden size> -DLANES=<rows per block>"
 #endif
+#if LANES != 16
+#error "compile with -DLANES=16: the register transposes are written for 16 lanes"
+#endif
 #define H HIDDEN
 #define G (3 * H)
 #define SAVED (4 * H)
@@ -49,7 +52,6 @@ static inline vf exp_lanes(vf x)
 
 static inline vf sigmoid(vf x) { return 1.0f / (1.0f + exp_lanes(-x)); }
 
-#if LANES == 16
 /* m[i] = column i of the 16 x 16 matrix whose rows were m[0..15]: four rounds, each
  * swapping one bit of the row index with the same bit of the lane index. */
 static inline void transpose16(vf *m)
@@ -74,10 +76,6 @@ static inline void transpose16(vf *m)
                 m[i + bit] = __builtin_shuffle(a, c, high[round]);
             }
 }
-#define FULL_CHUNKS 1
-#else
-#define FULL_CHUNKS 0
-#endif
 
 /* Rows [r0, r0 + count) of a strided (rows, width) array as width lane vectors,
  * missing lanes 0, and back. Whole blocks move 16 channels at a time as row vectors
@@ -85,7 +83,7 @@ static inline void transpose16(vf *m)
 static inline void load_block(const float *src, int64_t stride, int64_t r0, int count, int width, vf *block)
 {
     int c = 0;
-    if (FULL_CHUNKS && count == LANES)
+    if (count == LANES)
         for (; c + LANES <= width; c += LANES) {
             for (int l = 0; l < LANES; l++)
                 block[c + l] = *(const vf_unaligned *)(src + (r0 + l) * stride + c);
@@ -101,7 +99,7 @@ static inline void load_block(const float *src, int64_t stride, int64_t r0, int 
 static inline void store_block(const vf *block, int64_t r0, int count, int width, int64_t stride, float *dst)
 {
     int c = 0;
-    if (FULL_CHUNKS && count == LANES)
+    if (count == LANES)
         for (; c + LANES <= width; c += LANES) {
             vf rows[LANES];
             memcpy(rows, block + c, sizeof rows);

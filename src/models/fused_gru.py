@@ -76,8 +76,8 @@ def _build(hidden: int) -> Path:
     version = subprocess.run([compiler, "--version"], capture_output=True, text=True).stdout
     # -march=native means another instruction set on another CPU: the predefined macros
     # name it, so a temporary folder shared between machines never serves a foreign build.
-    target = [compiler, "-march=native", "-dM", "-E", "-x", "c", os.devnull]
-    cpu = subprocess.run(target, capture_output=True, text=True).stdout
+    macros = [compiler, "-march=native", "-dM", "-E", "-x", "c", os.devnull]
+    cpu = subprocess.run(macros, capture_output=True, text=True).stdout
     key = hashlib.sha256("\n".join([SOURCE.read_text(), compiler, version, cpu, *flags]).encode()).hexdigest()[:16]
     folder = Path(tempfile.gettempdir()) / f"piers-kernels-{os.getuid()}"
     target = folder / f"fused_gru_{hidden}_{key}.so"
