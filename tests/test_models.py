@@ -162,6 +162,55 @@ def test_the_fused_edge_step_equals_gather_step_and_sum(outputs):
         torch.testing.assert_close(fused, plain, rtol=1e-5, atol=1e-5)
 
 
+@pytest.mark.parametrize("path", ["edge step", "sequence"])
+def test_the_fused_kernels_give_the_same_bits_on_one_thread_and_on_two(path):
+    """The kernels split rows into units (whole graphs; chunks of 128 rows) that write
+    disjoint outputs and add their weight gradients in unit order, so every output and
+    gradient is bitwise the same for any thread count. Sizes give several units, a
+    partial last block per graph and, for the sequence, a partial last chunk."""
+    from src.models.gru import EdgeGRU
+
+    _needs_kernel()
+    g = torch.Generator().manual_seed(2)
+    gru = EdgeGRU(11, 6)
+    if path == "edge step":
+        n, e, b = 40, 150, 5
+        edges = EdgeIndex(torch.randint(0, n, (e,), generator=g), torch.randint(0, n, (e,), generator=g), n)
+        inputs = [torch.randn(b, e, 18, generator=g), torch.randn(b, n, 2, 18, generator=g)]
+        inputs.append(torch.randn(b, e, 6, generator=g))
+        run = lambda a, c, h: gru.edge_step(a, c, h, edges)  # noqa: E731
+    else:
+        inputs = [torch.randn(300, 4, 11, generator=g), torch.randn(1, 300, 6, generator=g)]
+        run = gru.forward
+    threads = torch.get_num_threads()
+    results = []
+    try:
+        for count in (1, 2):
+            torch.set_num_threads(count)
+            gru.zero_grad()
+            leaves = [t.clone().requires_grad_() for t in inputs]
+            outputs = run(*leaves)
+            sum((o.sin() * (k + 1)).sum() for k, o in enumerate(outputs)).backward()
+            results.append([*outputs, *(t.grad for t in leaves), gru.weight_hh_l0.grad, gru.bias_hh_l0.grad])
+    finally:
+        torch.set_num_threads(threads)
+    for one, two in zip(*results):
+        assert torch.equal(one, two)
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/maps"), reason="needs /proc/self/maps to list loaded libraries")
+def test_the_kernel_runs_on_the_openmp_runtime_torch_loaded():
+    """Built with OpenMP, the kernel must share torch's libgomp: a second runtime's
+    threads would compete with torch's for the cores."""
+    from src.models import fused_gru
+
+    _needs_kernel()
+    with open("/proc/self/maps") as maps:
+        runtimes = {line.split()[-1] for line in maps if "libgomp" in line or "libiomp" in line}
+    assert len(runtimes) <= 1, f"two OpenMP runtimes loaded: {sorted(runtimes)}"
+    assert fused_gru._openmp_flags() == (["-fopenmp"] if runtimes else []), runtimes
+
+
 def test_without_a_compiler_the_gru_warns_once_and_runs_as_torch_operations(monkeypatch, caplog):
     from src.models import fused_gru
     from src.models.gru import EdgeGRU

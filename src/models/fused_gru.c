@@ -186,65 +186,86 @@ static void sum_lanes(vf (*dw_lanes)[H], const vf *db_lanes, float *dw, float *d
 
 static inline vf_unaligned *kept(float *saved, int64_t index) { return (vf_unaligned *)(saved + index * SAVED * LANES); }
 
+/* The kernels below split their rows into units that share nothing they write (chunks
+ * of CHUNK_BLOCKS blocks; on graphs, whole graphs, whose nodes only their own edges
+ * touch) and run the units on `threads` threads of the OpenMP runtime the kernel is
+ * linked to, torch's own (fused_gru.py), when it is built with OpenMP; else one after
+ * another. Each unit accumulates its own weight gradients, added up in unit order
+ * afterwards: every result is the same for any number of threads. */
+#define CHUNK_BLOCKS 8
+#define UNIT_GRADS (G * H + G) /* dw, then db */
+
+static void add_unit_grads(int64_t units, const float *unit_grads, float *dw, float *db)
+{
+    memset(dw, 0, sizeof(float) * G * H);
+    memset(db, 0, sizeof(float) * G);
+    for (int64_t u = 0; u < units; u++) {
+        const float *grads = unit_grads + u * UNIT_GRADS;
+        for (int i = 0; i < G * H; i++)
+            dw[i] += grads[i];
+        for (int j = 0; j < G; j++)
+            db[j] += grads[G * H + j];
+    }
+}
+
+static inline int64_t chunks(int64_t rows) { return (rows + CHUNK_BLOCKS * LANES - 1) / (CHUNK_BLOCKS * LANES); }
+
 /* gi (rows, steps, 3H), h0 (rows, H), out (rows, steps, H); saved: NULL (no backward
  * pass to come) or ceil(rows / LANES) * steps * SAVED * LANES floats. */
-void gru_forward(int64_t rows, int64_t steps, const float *gi, const float *h0, const float *w, const float *b,
-                 float *out, float *saved)
+void gru_forward(int64_t threads, int64_t rows, int64_t steps, const float *gi, const float *h0, const float *w,
+                 const float *b, float *out, float *saved)
 {
-    vf hb[H], gib[G];
-    for (int64_t r0 = 0; r0 < rows; r0 += LANES) {
-        int count = rows - r0 < LANES ? (int)(rows - r0) : LANES;
-        load_block(h0, H, r0, count, H, hb);
-        for (int64_t t = 0; t < steps; t++) {
-            load_block(gi + t * G, steps * G, r0, count, G, gib);
-            step_forward(gib, hb, w, b, saved ? kept(saved, (r0 / LANES) * steps + t) : 0);
-            store_block(hb, r0, count, H, steps * H, out + t * H);
+    const int64_t units = chunks(rows);
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && units > 1)
+    for (int64_t u = 0; u < units; u++) {
+        vf hb[H], gib[G];
+        const int64_t end = (u + 1) * CHUNK_BLOCKS * LANES < rows ? (u + 1) * CHUNK_BLOCKS * LANES : rows;
+        for (int64_t r0 = u * CHUNK_BLOCKS * LANES; r0 < end; r0 += LANES) {
+            int count = end - r0 < LANES ? (int)(end - r0) : LANES;
+            load_block(h0, H, r0, count, H, hb);
+            for (int64_t t = 0; t < steps; t++) {
+                load_block(gi + t * G, steps * G, r0, count, G, gib);
+                step_forward(gib, hb, w, b, saved ? kept(saved, (r0 / LANES) * steps + t) : 0);
+                store_block(hb, r0, count, H, steps * H, out + t * H);
+            }
         }
     }
 }
 
 /* Gradients from the outputs', grad (rows, steps, H): dgi (rows, steps, 3H) and dh0
  * (rows, H) per row, dw (3H x H) and db (3H) summed over rows and steps. h0 and out are
- * the forward pass's, saved what it kept. */
-void gru_backward(int64_t rows, int64_t steps, const float *grad, const float *h0, const float *out,
-                  const float *w, float *saved, float *dgi, float *dh0, float *dw, float *db)
+ * the forward pass's, saved what it kept; unit_grads: scratch of chunks(rows) *
+ * UNIT_GRADS floats. */
+void gru_backward(int64_t threads, int64_t rows, int64_t steps, const float *grad, const float *h0, const float *out,
+                  const float *w, float *saved, float *dgi, float *dh0, float *dw, float *db, float *unit_grads)
 {
-    vf g[H], hb[H], dgib[G], dhb[H], dw_lanes[G][H], db_lanes[G];
-    clear_lanes(dw_lanes, db_lanes);
-    for (int64_t r0 = 0; r0 < rows; r0 += LANES) {
-        int count = rows - r0 < LANES ? (int)(rows - r0) : LANES;
-        for (int k = 0; k < H; k++)
-            dhb[k] = splat(0.0f); /* the state's gradient from later steps */
-        for (int64_t t = steps - 1; t >= 0; t--) {
-            load_block(grad + t * H, steps * H, r0, count, H, g); /* missing lanes have zero gradient */
+    const int64_t units = chunks(rows);
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && units > 1)
+    for (int64_t u = 0; u < units; u++) {
+        vf g[H], hb[H], dgib[G], dhb[H], dw_lanes[G][H], db_lanes[G];
+        clear_lanes(dw_lanes, db_lanes);
+        const int64_t end = (u + 1) * CHUNK_BLOCKS * LANES < rows ? (u + 1) * CHUNK_BLOCKS * LANES : rows;
+        for (int64_t r0 = u * CHUNK_BLOCKS * LANES; r0 < end; r0 += LANES) {
+            int count = end - r0 < LANES ? (int)(end - r0) : LANES;
             for (int k = 0; k < H; k++)
-                g[k] += dhb[k];
-            if (t > 0)
-                load_block(out + (t - 1) * H, steps * H, r0, count, H, hb);
-            else
-                load_block(h0, H, r0, count, H, hb);
-            step_backward(g, hb, kept(saved, (r0 / LANES) * steps + t), w, dgib, dhb, dw_lanes, db_lanes);
-            store_block(dgib, r0, count, G, steps * G, dgi + t * G);
+                dhb[k] = splat(0.0f); /* the state's gradient from later steps */
+            for (int64_t t = steps - 1; t >= 0; t--) {
+                load_block(grad + t * H, steps * H, r0, count, H, g); /* missing lanes have zero gradient */
+                for (int k = 0; k < H; k++)
+                    g[k] += dhb[k];
+                if (t > 0)
+                    load_block(out + (t - 1) * H, steps * H, r0, count, H, hb);
+                else
+                    load_block(h0, H, r0, count, H, hb);
+                step_backward(g, hb, kept(saved, (r0 / LANES) * steps + t), w, dgib, dhb, dw_lanes, db_lanes);
+                store_block(dgib, r0, count, G, steps * G, dgi + t * G);
+            }
+            store_block(dhb, r0, count, H, H, dh0);
         }
-        store_block(dhb, r0, count, H, H, dh0);
+        float *grads = unit_grads + u * UNIT_GRADS;
+        sum_lanes(dw_lanes, db_lanes, grads, grads + G * H);
     }
-    sum_lanes(dw_lanes, db_lanes, dw, db);
-}
-
-/* The rows, in a (graphs, nodes) array, of the sender and receiver of edge rows
- * [r0, r0 + count), rows graph-major over `edges` edges per graph: one division per block. */
-static inline void block_ends(const int64_t *senders, const int64_t *receivers, int64_t r0, int count,
-                              int64_t edges, int64_t nodes, int64_t *from, int64_t *to)
-{
-    int64_t graph = r0 / edges, e = r0 % edges;
-    for (int l = 0; l < count; l++) {
-        from[l] = graph * nodes + senders[e];
-        to[l] = graph * nodes + receivers[e];
-        if (++e == edges) {
-            e = 0;
-            graph++;
-        }
-    }
+    add_unit_grads(units, unit_grads, dw, db);
 }
 
 /* One step on the directed edges of `graphs` graphs of `nodes` nodes and `edges` edges
@@ -252,72 +273,85 @@ static inline void block_ends(const int64_t *senders, const int64_t *receivers, 
  * edge_gates (rows, 3H), plus its sender's and its receiver's, ends (graphs, nodes, 2,
  * 3H) channels 0 and 1; out (rows, H) the new states and summed (graphs, nodes, H) their
  * sums at the receivers. One pass for what would be a gather, an add, the step and a
- * scatter; saved as for gru_forward with one step. */
-void gru_edge_forward(int64_t graphs, int64_t edges, int64_t nodes, const int64_t *senders,
+ * scatter. Each graph's edges start a block of their own; saved: NULL or graphs *
+ * ceil(edges / LANES) * SAVED * LANES floats. */
+void gru_edge_forward(int64_t threads, int64_t graphs, int64_t edges, int64_t nodes, const int64_t *senders,
                       const int64_t *receivers, const float *edge_gates, const float *ends, const float *h,
                       const float *w, const float *b, float *out, float *summed, float *saved)
 {
-    const int64_t rows = graphs * edges;
-    vf hb[H], gib[G];
-    float rows_gates[LANES * G];
-    int64_t from[LANES], to[LANES];
-    memset(summed, 0, sizeof(float) * graphs * nodes * H);
-    for (int64_t r0 = 0; r0 < rows; r0 += LANES) {
-        int count = rows - r0 < LANES ? (int)(rows - r0) : LANES;
-        block_ends(senders, receivers, r0, count, edges, nodes, from, to);
-        load_block(h, H, r0, count, H, hb);
-        /* the gate shares summed row by row (contiguous, vectorised), then transposed once */
-        for (int l = 0; l < count; l++) {
-            const float *own = edge_gates + (r0 + l) * G, *sender = ends + from[l] * 2 * G;
-            const float *receiver = ends + (to[l] * 2 + 1) * G;
-            for (int c = 0; c < G; c++)
-                rows_gates[l * G + c] = own[c] + sender[c] + receiver[c];
-        }
-        load_block(rows_gates, G, 0, count, G, gib);
-        step_forward(gib, hb, w, b, saved ? kept(saved, r0 / LANES) : 0);
-        store_block(hb, r0, count, H, H, out);
-        for (int l = 0; l < count; l++) {
-            float *at = summed + to[l] * H;
-            for (int k = 0; k < H; k++)
-                at[k] += out[(r0 + l) * H + k];
+    const int64_t blocks = (edges + LANES - 1) / LANES;
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && graphs > 1)
+    for (int64_t graph = 0; graph < graphs; graph++) {
+        vf hb[H], gib[G];
+        float rows_gates[LANES * G];
+        const float *graph_ends = ends + graph * nodes * 2 * G;
+        float *graph_summed = summed + graph * nodes * H;
+        memset(graph_summed, 0, sizeof(float) * nodes * H);
+        for (int64_t e0 = 0; e0 < edges; e0 += LANES) {
+            const int64_t r0 = graph * edges + e0;
+            int count = edges - e0 < LANES ? (int)(edges - e0) : LANES;
+            load_block(h, H, r0, count, H, hb);
+            /* the gate shares summed row by row (contiguous, vectorised), then transposed once */
+            for (int l = 0; l < count; l++) {
+                const float *own = edge_gates + (r0 + l) * G, *sender = graph_ends + senders[e0 + l] * 2 * G;
+                const float *receiver = graph_ends + (receivers[e0 + l] * 2 + 1) * G;
+                for (int c = 0; c < G; c++)
+                    rows_gates[l * G + c] = own[c] + sender[c] + receiver[c];
+            }
+            load_block(rows_gates, G, 0, count, G, gib);
+            step_forward(gib, hb, w, b, saved ? kept(saved, graph * blocks + e0 / LANES) : 0);
+            store_block(hb, r0, count, H, H, out);
+            for (int l = 0; l < count; l++) {
+                float *at = graph_summed + receivers[e0 + l] * H;
+                for (int k = 0; k < H; k++)
+                    at[k] += out[(r0 + l) * H + k];
+            }
         }
     }
 }
 
 /* Its backward pass, from the gradients of out (grad) and of summed (grad_summed):
- * d_edge_gates (rows, 3H), d_ends (graphs, nodes, 2, 3H), dh (rows, H), dw and db. */
-void gru_edge_backward(int64_t graphs, int64_t edges, int64_t nodes, const int64_t *senders,
+ * d_edge_gates (rows, 3H), d_ends (graphs, nodes, 2, 3H), dh (rows, H), dw and db;
+ * unit_grads: scratch of graphs * UNIT_GRADS floats. */
+void gru_edge_backward(int64_t threads, int64_t graphs, int64_t edges, int64_t nodes, const int64_t *senders,
                        const int64_t *receivers, const float *grad, const float *grad_summed, const float *h,
                        const float *w, float *saved, float *d_edge_gates, float *d_ends, float *dh, float *dw,
-                       float *db)
+                       float *db, float *unit_grads)
 {
-    const int64_t rows = graphs * edges;
-    vf g[H], hb[H], dgib[G], dhb[H], dw_lanes[G][H], db_lanes[G];
-    float rows_grad[LANES * H];
-    int64_t from[LANES], to[LANES];
-    clear_lanes(dw_lanes, db_lanes);
-    memset(d_ends, 0, sizeof(float) * graphs * nodes * 2 * G);
-    for (int64_t r0 = 0; r0 < rows; r0 += LANES) {
-        int count = rows - r0 < LANES ? (int)(rows - r0) : LANES;
-        block_ends(senders, receivers, r0, count, edges, nodes, from, to);
-        for (int l = 0; l < count; l++) {
-            const float *own = grad + (r0 + l) * H, *at = grad_summed + to[l] * H;
-            for (int k = 0; k < H; k++)
-                rows_grad[l * H + k] = own[k] + at[k];
-        }
-        load_block(rows_grad, H, 0, count, H, g);
-        load_block(h, H, r0, count, H, hb);
-        step_backward(g, hb, kept(saved, r0 / LANES), w, dgib, dhb, dw_lanes, db_lanes);
-        store_block(dgib, r0, count, G, G, d_edge_gates);
-        store_block(dhb, r0, count, H, H, dh);
-        for (int l = 0; l < count; l++) {
-            const float *share = d_edge_gates + (r0 + l) * G;
-            float *sender = d_ends + from[l] * 2 * G, *receiver = d_ends + (to[l] * 2 + 1) * G;
-            for (int c = 0; c < G; c++) {
-                sender[c] += share[c];
-                receiver[c] += share[c];
+    const int64_t blocks = (edges + LANES - 1) / LANES;
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && graphs > 1)
+    for (int64_t graph = 0; graph < graphs; graph++) {
+        vf g[H], hb[H], dgib[G], dhb[H], dw_lanes[G][H], db_lanes[G];
+        float rows_grad[LANES * H];
+        const float *graph_grad_summed = grad_summed + graph * nodes * H;
+        float *graph_d_ends = d_ends + graph * nodes * 2 * G;
+        clear_lanes(dw_lanes, db_lanes);
+        memset(graph_d_ends, 0, sizeof(float) * nodes * 2 * G);
+        for (int64_t e0 = 0; e0 < edges; e0 += LANES) {
+            const int64_t r0 = graph * edges + e0;
+            int count = edges - e0 < LANES ? (int)(edges - e0) : LANES;
+            for (int l = 0; l < count; l++) {
+                const float *own = grad + (r0 + l) * H, *at = graph_grad_summed + receivers[e0 + l] * H;
+                for (int k = 0; k < H; k++)
+                    rows_grad[l * H + k] = own[k] + at[k];
+            }
+            load_block(rows_grad, H, 0, count, H, g);
+            load_block(h, H, r0, count, H, hb);
+            step_backward(g, hb, kept(saved, graph * blocks + e0 / LANES), w, dgib, dhb, dw_lanes, db_lanes);
+            store_block(dgib, r0, count, G, G, d_edge_gates);
+            store_block(dhb, r0, count, H, H, dh);
+            for (int l = 0; l < count; l++) {
+                const float *share = d_edge_gates + (r0 + l) * G;
+                float *sender = graph_d_ends + senders[e0 + l] * 2 * G;
+                float *receiver = graph_d_ends + (receivers[e0 + l] * 2 + 1) * G;
+                for (int c = 0; c < G; c++) {
+                    sender[c] += share[c];
+                    receiver[c] += share[c];
+                }
             }
         }
+        float *grads = unit_grads + graph * UNIT_GRADS;
+        sum_lanes(dw_lanes, db_lanes, grads, grads + G * H);
     }
-    sum_lanes(dw_lanes, db_lanes, dw, db);
+    add_unit_grads(graphs, unit_grads, dw, db);
 }

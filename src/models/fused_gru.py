@@ -12,6 +12,13 @@ rows a step takes about a fifth of the time, forward and backward. On a graph
 gathers each edge's end-node gate shares and sums the new states at the receivers,
 which the sparse products of ``EdgeIndex`` otherwise do as separate passes.
 
+The rows are split into units that write disjoint outputs (whole graphs; chunks of
+``CHUNK_ROWS`` rows), run on torch's ``torch.get_num_threads()`` threads where torch's
+OpenMP runtime can be shared (``_openmp_flags``). Each unit sums its own weight
+gradients and the units' sums are added in order, so results are bitwise the same on
+any number of threads. Two threads take the plate's edge step from 125 to 75 us
+forward and from 235 to 150 us backward.
+
 The kernel is compiled here on first use, once per hidden size, with the C compiler of
 the machine (``$CC``, else ``cc``) for its own CPU, into a per-user folder of the
 system's temporary directory (compiling takes about a second), keyed by the source,
@@ -44,11 +51,12 @@ SAVED_PER_ROW = 4  # r, z, n and the candidate's hidden share, per hidden channe
 
 _pointer, _count = ctypes.c_void_p, ctypes.c_int64
 KERNELS = [  # entry points of fused_gru.c: name, integer arguments, then pointers
-    ("gru_forward", 2, 6),
-    ("gru_backward", 2, 9),
-    ("gru_edge_forward", 3, 10),
-    ("gru_edge_backward", 3, 12),
+    ("gru_forward", 3, 6),
+    ("gru_backward", 3, 10),
+    ("gru_edge_forward", 4, 10),
+    ("gru_edge_backward", 4, 13),
 ]
+CHUNK_ROWS = 8 * LANES  # rows per unit of work of the sequence kernels (CHUNK_BLOCKS in fused_gru.c)
 
 
 @functools.cache
@@ -72,7 +80,7 @@ def _build(hidden: int) -> Path:
     compiler = shutil.which(os.environ.get("CC", "cc"))
     if compiler is None:
         raise RuntimeError(f"no C compiler: {os.environ.get('CC', 'cc')} is not on the PATH")
-    flags = [*FLAGS, f"-DHIDDEN={hidden}", f"-DLANES={LANES}"]
+    flags = [*FLAGS, *_openmp_flags(), f"-DHIDDEN={hidden}", f"-DLANES={LANES}"]
     version = subprocess.run([compiler, "--version"], capture_output=True, text=True).stdout
     # -march=native means another instruction set on another CPU: the predefined macros
     # name it, so a temporary folder shared between machines never serves a foreign build.
@@ -92,6 +100,19 @@ def _build(hidden: int) -> Path:
     return target
 
 
+def _openmp_flags() -> list[str]:
+    """``-fopenmp`` where torch runs its threads on GNU OpenMP, loaded in this process as
+    ``libgomp.so.1``: the kernel's ``libgomp.so.1`` is then that library, and its
+    parallel loops run on torch's thread pool (a second runtime's threads would compete
+    with torch's, which spin between parallel regions). Elsewhere the kernel runs on one
+    thread."""
+    maps = Path("/proc/self/maps")
+    if "parallel backend: OpenMP" not in torch.__config__.parallel_info() or not maps.exists():
+        return []
+    loaded = {line.split()[-1] for line in maps.read_text().splitlines() if "libgomp" in line}
+    return ["-fopenmp"] if [Path(path).name for path in loaded] == ["libgomp.so.1"] else []
+
+
 def covers(*tensors: torch.Tensor) -> bool:
     """Whether the kernel handles these tensors: float32 on the CPU."""
     return all(t.device.type == "cpu" and t.dtype == torch.float32 for t in tensors)
@@ -105,8 +126,13 @@ def _forward(lib: ctypes.CDLL, gates, h0, weight, bias, keep: bool) -> tuple[tor
     rows, steps, hidden = gates.shape[0], gates.shape[1], h0.shape[-1]
     out = h0.new_empty(rows, steps, hidden)
     saved = h0.new_empty(-(-rows // LANES) * steps * LANES * SAVED_PER_ROW * hidden) if keep else None
-    lib.gru_forward(rows, steps, *map(_address, (gates, h0, weight, bias, out, saved)))
+    lib.gru_forward(torch.get_num_threads(), rows, steps, *map(_address, (gates, h0, weight, bias, out, saved)))
     return out, saved
+
+
+def _unit_grads(weight: torch.Tensor, units: int) -> torch.Tensor:
+    """Scratch for the weight and bias gradients of each unit of work, added up in order."""
+    return weight.new_empty(units, weight.numel() + weight.shape[0])
 
 
 class _Sequence(torch.autograd.Function):
@@ -124,8 +150,9 @@ class _Sequence(torch.autograd.Function):
         grad = grad.contiguous()
         d_gates = out.new_empty(*out.shape[:-1], weight.shape[0])
         d_h0, d_weight, d_bias = torch.empty_like(h0), torch.empty_like(weight), weight.new_empty(weight.shape[0])
-        addresses = map(_address, (grad, h0, out, weight, saved, d_gates, d_h0, d_weight, d_bias))
-        ctx.lib.gru_backward(out.shape[0], out.shape[1], *addresses)
+        scratch = _unit_grads(weight, -(-out.shape[0] // CHUNK_ROWS))
+        addresses = map(_address, (grad, h0, out, weight, saved, d_gates, d_h0, d_weight, d_bias, scratch))
+        ctx.lib.gru_backward(torch.get_num_threads(), out.shape[0], out.shape[1], *addresses)
         return None, d_gates, d_h0, d_weight, d_bias
 
 
@@ -143,9 +170,9 @@ def sequence(
 def _edge_forward(lib, edges, edge_gates, ends, h, weight, bias, keep: bool):
     graphs, n_edges = h.shape[0], h.shape[1]
     out, summed = torch.empty_like(h), h.new_empty(graphs, edges.n_nodes, h.shape[-1])
-    saved = h.new_empty(-(-graphs * n_edges // LANES) * LANES * SAVED_PER_ROW * h.shape[-1]) if keep else None
+    saved = h.new_empty(graphs * -(-n_edges // LANES) * LANES * SAVED_PER_ROW * h.shape[-1]) if keep else None
     tensors = (edges.senders, edges.receivers, edge_gates, ends, h, weight, bias, out, summed, saved)
-    lib.gru_edge_forward(graphs, n_edges, edges.n_nodes, *map(_address, tensors))
+    lib.gru_edge_forward(torch.get_num_threads(), graphs, n_edges, edges.n_nodes, *map(_address, tensors))
     return out, summed, saved
 
 
@@ -171,7 +198,9 @@ class _EdgeStep(torch.autograd.Function):
         d_h, d_weight, d_bias = torch.empty_like(h), torch.empty_like(weight), weight.new_empty(weight.shape[0])
         tensors = (edges.senders, edges.receivers, grad, grad_summed, h, weight, saved)
         outputs = (d_edge_gates, d_ends, d_h, d_weight, d_bias)
-        ctx.lib.gru_edge_backward(h.shape[0], h.shape[1], edges.n_nodes, *map(_address, tensors + outputs))
+        scratch = _unit_grads(weight, h.shape[0])  # named: a tensor only the map's tuple held would be freed
+        addresses = map(_address, (*tensors, *outputs, scratch))  # when the map is exhausted, before the call
+        ctx.lib.gru_edge_backward(torch.get_num_threads(), h.shape[0], h.shape[1], edges.n_nodes, *addresses)
         return None, None, *outputs
 
 
