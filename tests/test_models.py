@@ -206,9 +206,11 @@ def test_the_kernel_runs_on_the_openmp_runtime_torch_loaded():
 
     _needs_kernel()
     with open("/proc/self/maps") as maps:
-        runtimes = {line.split()[-1] for line in maps if "libgomp" in line or "libiomp" in line}
+        runtimes = {line.split()[-1] for line in maps if any(n in line for n in ("libgomp", "libiomp", "libomp"))}
     assert len(runtimes) <= 1, f"two OpenMP runtimes loaded: {sorted(runtimes)}"
-    assert fused_gru._openmp_flags() == (["-fopenmp"] if runtimes else []), runtimes
+    shared = [os.path.basename(r) for r in runtimes] == ["libgomp.so.1"]
+    assert fused_gru._openmp_flags("#define __GNUC__ 12") == (["-fopenmp"] if shared else []), runtimes
+    assert fused_gru._openmp_flags("#define __GNUC__ 4\n#define __clang__ 1") == [], "clang links its own libomp"
 
 
 def test_without_a_compiler_the_gru_warns_once_and_runs_as_torch_operations(monkeypatch, caplog):

@@ -80,12 +80,12 @@ def _build(hidden: int) -> Path:
     compiler = shutil.which(os.environ.get("CC", "cc"))
     if compiler is None:
         raise RuntimeError(f"no C compiler: {os.environ.get('CC', 'cc')} is not on the PATH")
-    flags = [*FLAGS, *_openmp_flags(), f"-DHIDDEN={hidden}", f"-DLANES={LANES}"]
     version = subprocess.run([compiler, "--version"], capture_output=True, text=True).stdout
     # -march=native means another instruction set on another CPU: the predefined macros
     # name it, so a temporary folder shared between machines never serves a foreign build.
     macros = [compiler, "-march=native", "-dM", "-E", "-x", "c", os.devnull]
     cpu = subprocess.run(macros, capture_output=True, text=True).stdout
+    flags = [*FLAGS, *_openmp_flags(cpu), f"-DHIDDEN={hidden}", f"-DLANES={LANES}"]
     key = hashlib.sha256("\n".join([SOURCE.read_text(), compiler, version, cpu, *flags]).encode()).hexdigest()[:16]
     folder = Path(tempfile.gettempdir()) / f"piers-kernels-{os.getuid()}"
     target = folder / f"fused_gru_{hidden}_{key}.so"
@@ -100,14 +100,15 @@ def _build(hidden: int) -> Path:
     return target
 
 
-def _openmp_flags() -> list[str]:
+def _openmp_flags(macros: str) -> list[str]:
     """``-fopenmp`` where torch runs its threads on GNU OpenMP, loaded in this process as
-    ``libgomp.so.1``: the kernel's ``libgomp.so.1`` is then that library, and its
-    parallel loops run on torch's thread pool (a second runtime's threads would compete
-    with torch's, which spin between parallel regions). Elsewhere the kernel runs on one
-    thread."""
+    ``libgomp.so.1``, and the compiler (its predefined ``macros``) is GCC: the kernel's
+    ``libgomp.so.1`` is then that library, and its parallel loops run on torch's thread
+    pool (a second runtime's threads, such as clang's libomp, would compete with torch's,
+    which spin between parallel regions). Elsewhere the kernel runs on one thread."""
     maps = Path("/proc/self/maps")
-    if "parallel backend: OpenMP" not in torch.__config__.parallel_info() or not maps.exists():
+    gcc = "__GNUC__" in macros and "__clang__" not in macros
+    if not gcc or "parallel backend: OpenMP" not in torch.__config__.parallel_info() or not maps.exists():
         return []
     loaded = {line.split()[-1] for line in maps.read_text().splitlines() if "libgomp" in line}
     return ["-fopenmp"] if [Path(path).name for path in loaded] == ["libgomp.so.1"] else []
