@@ -15,8 +15,11 @@
 #include <stdint.h>
 #include <string.h>
 
-#if !defined(HIDDEN) || !defined(LANES)
-#error "compile with -DHIDDEN=<hidden size> -DLANES=<rows per block>"
+#if !defined(HIDDEN) || !defined(LANES) || !defined(CHUNK_ROWS)
+#error "compile with -DHIDDEN=<hidden size> -DLANES=<rows per block> -DCHUNK_ROWS=<rows per unit of work>"
+#endif
+#if CHUNK_ROWS % LANES
+#error "CHUNK_ROWS must be a multiple of LANES: the saved state is indexed by whole blocks"
 #endif
 #if LANES != 16
 #error "compile with -DLANES=16: the register transposes are written for 16 lanes"
@@ -187,12 +190,11 @@ static void sum_lanes(vf (*dw_lanes)[H], const vf *db_lanes, float *dw, float *d
 static inline vf_unaligned *kept(float *saved, int64_t index) { return (vf_unaligned *)(saved + index * SAVED * LANES); }
 
 /* The kernels below split their rows into units that share nothing they write (chunks
- * of CHUNK_BLOCKS blocks; on graphs, whole graphs, whose nodes only their own edges
+ * of CHUNK_ROWS rows; on graphs, whole graphs, whose nodes only their own edges
  * touch) and run the units on `threads` threads of the OpenMP runtime the kernel is
  * linked to, torch's own (fused_gru.py), when it is built with OpenMP; else one after
  * another. Each unit accumulates its own weight gradients, added up in unit order
  * afterwards: every result is the same for any number of threads. */
-#define CHUNK_BLOCKS 8
 #define UNIT_GRADS (G * H + G) /* dw, then db */
 
 static void add_unit_grads(int64_t units, const float *unit_grads, float *dw, float *db)
@@ -208,7 +210,9 @@ static void add_unit_grads(int64_t units, const float *unit_grads, float *dw, fl
     }
 }
 
-static inline int64_t chunks(int64_t rows) { return (rows + CHUNK_BLOCKS * LANES - 1) / (CHUNK_BLOCKS * LANES); }
+static inline int64_t chunks(int64_t rows) { return (rows + CHUNK_ROWS - 1) / CHUNK_ROWS; }
+
+static inline int64_t chunk_end(int64_t u, int64_t rows) { return (u + 1) * CHUNK_ROWS < rows ? (u + 1) * CHUNK_ROWS : rows; }
 
 /* gi (rows, steps, 3H), h0 (rows, H), out (rows, steps, H); saved: NULL (no backward
  * pass to come) or ceil(rows / LANES) * steps * SAVED * LANES floats. */
@@ -219,8 +223,8 @@ void gru_forward(int64_t threads, int64_t rows, int64_t steps, const float *gi, 
 #pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && units > 1)
     for (int64_t u = 0; u < units; u++) {
         vf hb[H], gib[G];
-        const int64_t end = (u + 1) * CHUNK_BLOCKS * LANES < rows ? (u + 1) * CHUNK_BLOCKS * LANES : rows;
-        for (int64_t r0 = u * CHUNK_BLOCKS * LANES; r0 < end; r0 += LANES) {
+        const int64_t end = chunk_end(u, rows);
+        for (int64_t r0 = u * CHUNK_ROWS; r0 < end; r0 += LANES) {
             int count = end - r0 < LANES ? (int)(end - r0) : LANES;
             load_block(h0, H, r0, count, H, hb);
             for (int64_t t = 0; t < steps; t++) {
@@ -244,8 +248,8 @@ void gru_backward(int64_t threads, int64_t rows, int64_t steps, const float *gra
     for (int64_t u = 0; u < units; u++) {
         vf g[H], hb[H], dgib[G], dhb[H], dw_lanes[G][H], db_lanes[G];
         clear_lanes(dw_lanes, db_lanes);
-        const int64_t end = (u + 1) * CHUNK_BLOCKS * LANES < rows ? (u + 1) * CHUNK_BLOCKS * LANES : rows;
-        for (int64_t r0 = u * CHUNK_BLOCKS * LANES; r0 < end; r0 += LANES) {
+        const int64_t end = chunk_end(u, rows);
+        for (int64_t r0 = u * CHUNK_ROWS; r0 < end; r0 += LANES) {
             int count = end - r0 < LANES ? (int)(end - r0) : LANES;
             for (int k = 0; k < H; k++)
                 dhb[k] = splat(0.0f); /* the state's gradient from later steps */

@@ -46,6 +46,7 @@ log = logging.getLogger(__name__)
 
 SOURCE = Path(__file__).with_suffix(".c")
 LANES = 16  # rows per block: one AVX-512 register of floats (two AVX2 registers)
+CHUNK_ROWS = 8 * LANES  # rows per unit of work of the sequence kernels, run by one thread
 FLAGS = ["-O3", "-march=native", "-std=gnu11", "-shared", "-fPIC"]
 SAVED_PER_ROW = 4  # r, z, n and the candidate's hidden share, per hidden channel
 
@@ -56,7 +57,6 @@ KERNELS = [  # entry points of fused_gru.c: name, integer arguments, then pointe
     ("gru_edge_forward", 4, 10),
     ("gru_edge_backward", 4, 13),
 ]
-CHUNK_ROWS = 8 * LANES  # rows per unit of work of the sequence kernels (CHUNK_BLOCKS in fused_gru.c)
 
 
 @functools.cache
@@ -85,7 +85,7 @@ def _build(hidden: int) -> Path:
     # name it, so a temporary folder shared between machines never serves a foreign build.
     macros = [compiler, "-march=native", "-dM", "-E", "-x", "c", os.devnull]
     cpu = subprocess.run(macros, capture_output=True, text=True).stdout
-    flags = [*FLAGS, *_openmp_flags(cpu), f"-DHIDDEN={hidden}", f"-DLANES={LANES}"]
+    flags = [*FLAGS, *_openmp_flags(cpu), f"-DHIDDEN={hidden}", f"-DLANES={LANES}", f"-DCHUNK_ROWS={CHUNK_ROWS}"]
     key = hashlib.sha256("\n".join([SOURCE.read_text(), compiler, version, cpu, *flags]).encode()).hexdigest()[:16]
     folder = Path(tempfile.gettempdir()) / f"piers-kernels-{os.getuid()}"
     target = folder / f"fused_gru_{hidden}_{key}.so"
