@@ -37,7 +37,7 @@ from torch.utils._python_dispatch import TorchDispatchMode
 
 from src import provenance
 from src.atomic import write_text
-from src.cli import command
+from src.cli import user_errors
 from src.data.store import ensure_split
 from src.errors import ConfigError
 from src.reports.bench import read_bench_csv, write_bench_summary
@@ -461,7 +461,7 @@ def record(name: str, rows: pd.DataFrame, results_dir: Path) -> Path:
     return path
 
 
-@command
+@user_errors
 def main(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(prog="python -m src.bench", description="benchmarks; see the module docstring")
     parser.add_argument("bench", choices=sorted(BENCHES))

@@ -7,18 +7,15 @@ import sys
 from typing import Callable, TypeVar
 
 from src.errors import HarnessError
-from src.memory import keep_freed_memory
 
 T = TypeVar("T")
 
 
-def command(fn: Callable[..., T]) -> Callable[..., T]:
-    """A command's main: run under the process's allocator policy (``src.memory``), a
-    HarnessError reported as one line on stderr with exit status 2."""
+def user_errors(fn: Callable[..., T]) -> Callable[..., T]:
+    """Report a HarnessError as one line on stderr and exit with status 2."""
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
-        keep_freed_memory()
         try:
             return fn(*args, **kwargs)
         except HarnessError as exc:

@@ -10,7 +10,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from src import provenance
-from src.cli import command
+from src.cli import user_errors
 from src.data.store import ensure_split, load_split
 
 
@@ -35,7 +35,7 @@ def summary_line(split: str, data, generated: bool) -> str:
 
 
 @hydra.main(version_base="1.3", config_path=str(provenance.ROOT / "conf"), config_name="generate")
-@command
+@user_errors
 def main(cfg: DictConfig) -> None:
     print(f"{cfg.data.name} ({cfg.scale.name} scale)")
     for split in split_names(cfg):

@@ -28,7 +28,7 @@ from omegaconf import DictConfig, OmegaConf
 from src import provenance
 from src.atomic import write_text
 from src.checkpoint_io import AtomicCheckpointIO
-from src.cli import command
+from src.cli import user_errors
 from src.data.datamodule import TrajectoryDataModule
 from src.errors import ConfigError, UndefinedCombination
 from src.evaluate import evaluate
@@ -247,7 +247,7 @@ def train_and_evaluate(cfg: DictConfig) -> dict[str, Any]:
 
 
 @hydra.main(version_base="1.3", config_path=str(provenance.ROOT / "conf"), config_name="run")
-@command
+@user_errors
 def main(cfg: DictConfig) -> float | None:
     multirun = HydraConfig.get().mode == RunMode.MULTIRUN
     try:

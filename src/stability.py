@@ -26,7 +26,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from src import provenance
 from src.atomic import write_text
-from src.cli import command
+from src.cli import user_errors
 from src.data.datamodule import Trajectories
 from src.data.store import load_split
 from src.errors import ConfigError, SolverError
@@ -103,7 +103,7 @@ def run_case(cfg: DictConfig, name: str, case: DictConfig, models: dict[str, Sim
 
 
 @hydra.main(version_base="1.3", config_path=str(provenance.ROOT / "conf"), config_name="stability")
-@command
+@user_errors
 def main(cfg: DictConfig) -> None:
     runs = table_runs(cfg.paths.results_dir, cfg.data.name, cfg.scale.name)
     models = {

@@ -103,34 +103,3 @@ def test_rows_are_replaced_per_device_and_rows_from_before_devices_count_as_cpu(
     record("rollout.csv", pd.DataFrame([{**key, "device": "NVIDIA H100", "speedup": 30.0}]), tmp_path)
     rows = pd.read_csv(tmp_path / "bench" / "rollout.csv")
     assert sorted(zip(rows.device, rows.speedup)) == [("NVIDIA H100", 30.0), ("cpu", 2.0)]
-
-
-REFAULTS = """
-import resource, sys, torch
-from src.cli import command
-
-def faults_on_reuse(policy):
-    def touch():
-        torch.ones(25_000_000).sum()  # 100 MB, above every size glibc serves from its heap by default
-    if policy:
-        touch = command(touch)
-    for _ in range(8):  # aligned blocks leave gaps that fit no other until the heap settles
-        touch()
-    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-    touch()
-    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
-
-print(faults_on_reuse(sys.argv[1] == "policy"))
-"""
-
-
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's allocator")
-def test_commands_reuse_freed_memory_instead_of_faulting_it_in_again():
-    def faults(policy: str) -> int:
-        run = subprocess.run([sys.executable, "-c", REFAULTS, policy], cwd=ROOT, capture_output=True, text=True)
-        assert run.returncode == 0, run.stderr
-        return int(run.stdout.split()[-1])
-
-    pages = 100e6 / 4096
-    assert faults("default") > 0.5 * pages  # the check can tell: glibc's default faults the block in again
-    assert faults("policy") < 0.05 * pages

@@ -38,8 +38,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from src.errors import SolverError
-from src.memory import keep_freed_memory
 from src.physics.explicit import CentralDifference
+from src.physics.memory import keep_freed_memory
 
 DOFS = ("x", "y", "z")
 NORMAL, HANDLE = 0, 3  # MeshGraphNets node types
