@@ -210,6 +210,7 @@ def provenance_columns(bench: str, overrides: list[str], device: torch.device) -
         "command": f"python -m src.bench {bench} " + " ".join([*overrides, *_device_flag(device)]),
         "commit": provenance.git_commit(),
         "machine": provenance.machine(),
+        "allocator": provenance.allocator(),
         "date": provenance.now(),
     }
 

@@ -41,5 +41,18 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}"
 
 
+PRELOADED_ALLOCATORS = ("jemalloc", "tcmalloc", "mimalloc")
+
+
+def allocator() -> str:
+    """The malloc serving this process: a preloaded one named in its memory map (timings
+    differ by up to 3 x between allocators, README Performance), else the C library's."""
+    try:
+        maps = Path("/proc/self/maps").read_text()
+    except OSError:
+        return "system"
+    return next((name for name in PRELOADED_ALLOCATORS if f"lib{name}" in maps), "system")
+
+
 def now() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="seconds")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import ctypes.util
+import os
 import subprocess
 import sys
 
@@ -28,6 +30,18 @@ def test_train_benchmark_reports_throughput_against_the_matmul_peak(tmp_path):
     assert row["gflops_matmul_peak"] > 0 and 0 < row["fraction_of_peak"] < 1.5
     # the products replayed alone are part of the iteration: faster than all of it
     assert 0 < row["products_share_of_time"] < 1 and row["products_alone_fraction"] > row["fraction_of_peak"]
+    assert row["allocator"] == "system"  # nothing preloaded
+
+
+JEMALLOC = ctypes.util.find_library("jemalloc")
+
+
+@pytest.mark.skipif(JEMALLOC is None, reason="libjemalloc is not installed")
+def test_a_preloaded_allocator_is_named_in_the_provenance():
+    env = {**os.environ, "LD_PRELOAD": JEMALLOC}
+    code = "from src.provenance import allocator; print(allocator())"
+    run = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True)
+    assert run.stdout.split() == ["jemalloc"], run.stderr
 
 
 def test_generate_benchmark_reports_the_rate(tmp_path):

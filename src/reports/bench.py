@@ -20,9 +20,11 @@ SLACK = 0.05  # a fitted exponent this far above its target still meets it (timi
 
 def read_bench_csv(path: Path) -> pd.DataFrame:
     """One benchmark's rows; those without a device (data generation, and rows from before
-    the benchmarks had a device option) ran on the CPU."""
+    the benchmarks had a device option) ran on the CPU, and those without an allocator
+    (from before the column) on the C library's malloc."""
     table = pd.read_csv(path)
-    table["device"] = table["device"].fillna("cpu") if "device" in table.columns else "cpu"
+    for column, before in (("device", "cpu"), ("allocator", "system")):
+        table[column] = table[column].fillna(before) if column in table.columns else before
     return table
 
 
@@ -61,7 +63,7 @@ def write_bench_summary(bench_dir: Path) -> Path:
         "# Benchmarks",
         "",
         f"Rebuilt from the CSV files here at {provenance.now()}; each row carries its command, commit, machine, "
-        "device, torch version and threads. Targets: conf/bench.yaml.",
+        "device, torch version, threads and malloc (allocator). Targets: conf/bench.yaml.",
         "",
     ]
     read = {p.stem: read_bench_csv(p) for p in sorted(bench_dir.glob("*.csv"))}
