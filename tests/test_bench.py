@@ -10,7 +10,7 @@ import sys
 import pandas as pd
 import pytest
 
-from src.provenance import ROOT
+from src.provenance import ROOT, allocator
 
 
 def bench(out, *args: str) -> subprocess.CompletedProcess:
@@ -30,7 +30,7 @@ def test_train_benchmark_reports_throughput_against_the_matmul_peak(tmp_path):
     assert row["gflops_matmul_peak"] > 0 and 0 < row["fraction_of_peak"] < 1.5
     # the products replayed alone are part of the iteration: faster than all of it
     assert 0 < row["products_share_of_time"] < 1 and row["products_alone_fraction"] > row["fraction_of_peak"]
-    assert row["allocator"] == "system"  # nothing preloaded
+    assert row["allocator"] == allocator()  # the bench inherits this process's environment, LD_PRELOAD included
 
 
 JEMALLOC = ctypes.util.find_library("jemalloc")
