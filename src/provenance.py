@@ -44,14 +44,21 @@ def machine() -> str:
 PRELOADED_ALLOCATORS = ("jemalloc", "tcmalloc", "mimalloc")
 
 
-def allocator() -> str:
-    """The malloc serving this process: a preloaded one named in its memory map (timings
-    differ by up to 3 x between allocators, README Performance), else the C library's."""
+def mapped_files() -> set[str]:
+    """Paths of the files mapped into this process (its shared libraries among them), from
+    /proc/self/maps; empty where there is none."""
     try:
-        maps = Path("/proc/self/maps").read_text()
+        lines = Path("/proc/self/maps").read_text().splitlines()
     except OSError:
-        return "system"
-    return next((name for name in PRELOADED_ALLOCATORS if f"lib{name}" in maps), "system")
+        return set()
+    return {fields[5] for fields in map(str.split, lines) if len(fields) > 5 and fields[5].startswith("/")}
+
+
+def allocator() -> str:
+    """The malloc serving this process: a preloaded one among its mapped libraries (timings
+    differ by up to 3 x between allocators, README Performance), else the C library's."""
+    names = [Path(path).name for path in mapped_files()]
+    return next((a for a in PRELOADED_ALLOCATORS if any(n.startswith(f"lib{a}") for n in names)), "system")
 
 
 def now() -> str:

@@ -210,7 +210,7 @@ static void add_unit_grads(int64_t units, const float *unit_grads, float *dw, fl
     }
 }
 
-static inline int64_t chunks(int64_t rows) { return (rows + CHUNK_ROWS - 1) / CHUNK_ROWS; }
+static inline int64_t ceil_div(int64_t n, int64_t size) { return (n + size - 1) / size; }
 
 static inline int64_t chunk_end(int64_t u, int64_t rows) { return (u + 1) * CHUNK_ROWS < rows ? (u + 1) * CHUNK_ROWS : rows; }
 
@@ -219,7 +219,7 @@ static inline int64_t chunk_end(int64_t u, int64_t rows) { return (u + 1) * CHUN
 void gru_forward(int64_t threads, int64_t rows, int64_t steps, const float *gi, const float *h0, const float *w,
                  const float *b, float *out, float *saved)
 {
-    const int64_t units = chunks(rows);
+    const int64_t units = ceil_div(rows, CHUNK_ROWS);
 #pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && units > 1)
     for (int64_t u = 0; u < units; u++) {
         vf hb[H], gib[G];
@@ -238,12 +238,12 @@ void gru_forward(int64_t threads, int64_t rows, int64_t steps, const float *gi, 
 
 /* Gradients from the outputs', grad (rows, steps, H): dgi (rows, steps, 3H) and dh0
  * (rows, H) per row, dw (3H x H) and db (3H) summed over rows and steps. h0 and out are
- * the forward pass's, saved what it kept; unit_grads: scratch of chunks(rows) *
+ * the forward pass's, saved what it kept; unit_grads: scratch of ceil_div(rows, CHUNK_ROWS) *
  * UNIT_GRADS floats. */
 void gru_backward(int64_t threads, int64_t rows, int64_t steps, const float *grad, const float *h0, const float *out,
                   const float *w, float *saved, float *dgi, float *dh0, float *dw, float *db, float *unit_grads)
 {
-    const int64_t units = chunks(rows);
+    const int64_t units = ceil_div(rows, CHUNK_ROWS);
 #pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && units > 1)
     for (int64_t u = 0; u < units; u++) {
         vf g[H], hb[H], dgib[G], dhb[H], dw_lanes[G][H], db_lanes[G];
@@ -283,7 +283,7 @@ void gru_edge_forward(int64_t threads, int64_t graphs, int64_t edges, int64_t no
                       const int64_t *receivers, const float *edge_gates, const float *ends, const float *h,
                       const float *w, const float *b, float *out, float *summed, float *saved)
 {
-    const int64_t blocks = (edges + LANES - 1) / LANES;
+    const int64_t blocks = ceil_div(edges, LANES);
 #pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && graphs > 1)
     for (int64_t graph = 0; graph < graphs; graph++) {
         vf hb[H], gib[G];
@@ -322,7 +322,7 @@ void gru_edge_backward(int64_t threads, int64_t graphs, int64_t edges, int64_t n
                        const float *w, float *saved, float *d_edge_gates, float *d_ends, float *dh, float *dw,
                        float *db, float *unit_grads)
 {
-    const int64_t blocks = (edges + LANES - 1) / LANES;
+    const int64_t blocks = ceil_div(edges, LANES);
 #pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && graphs > 1)
     for (int64_t graph = 0; graph < graphs; graph++) {
         vf g[H], hb[H], dgib[G], dhb[H], dw_lanes[G][H], db_lanes[G];

@@ -42,6 +42,8 @@ from pathlib import Path
 
 import torch
 
+from src.provenance import mapped_files
+
 log = logging.getLogger(__name__)
 
 SOURCE = Path(__file__).with_suffix(".c")
@@ -106,12 +108,11 @@ def _openmp_flags(macros: str) -> list[str]:
     ``libgomp.so.1`` is then that library, and its parallel loops run on torch's thread
     pool (a second runtime's threads, such as clang's libomp, would compete with torch's,
     which spin between parallel regions). Elsewhere the kernel runs on one thread."""
-    maps = Path("/proc/self/maps")
     gcc = "__GNUC__" in macros and "__clang__" not in macros
-    if not gcc or "parallel backend: OpenMP" not in torch.__config__.parallel_info() or not maps.exists():
+    if not gcc or "parallel backend: OpenMP" not in torch.__config__.parallel_info():
         return []
-    loaded = {line.split()[-1] for line in maps.read_text().splitlines() if "libgomp" in line}
-    return ["-fopenmp"] if [Path(path).name for path in loaded] == ["libgomp.so.1"] else []
+    loaded = [Path(path).name for path in mapped_files() if "libgomp" in path]
+    return ["-fopenmp"] if loaded == ["libgomp.so.1"] else []
 
 
 def covers(*tensors: torch.Tensor) -> bool:
