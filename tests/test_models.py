@@ -255,6 +255,36 @@ def test_piers_step_equals_the_plain_concatenated_gru_input():
         torch.testing.assert_close(mine, reference, rtol=1e-10, atol=1e-12)
 
 
+def test_baseline_step_equals_the_plain_concatenated_edge_input():
+    """Baseline I's edge blocks, their first layer applied in parts (edge share, end-node
+    shares at the nodes), equal the blocks on the concatenated (edge, sender, receiver)
+    latents, in values and gradients."""
+    torch.manual_seed(0)
+    net = EncodeProcessDecode(9, 3, 6, 2, 3, latent=32, width=16, layers=2, message_passing=3).double()
+    x = inputs(2, 1)
+    x = StepInputs(*(t[:, 0].double() for t in (x.node, x.force, x.edge, x.globals)), x.edges)
+
+    def plain(x):
+        glob = x.globals[:, None].expand(2, N, 2)
+        v = net.node_encoder(torch.cat([x.node, x.force, glob], -1))
+        e = net.edge_encoder(x.edge)
+        for edge_block, node_block in zip(net.edge_blocks, net.node_blocks):
+            e = e + edge_block(torch.cat([e, v[:, SENDERS], v[:, RECEIVERS]], -1))
+            v = v + node_block(torch.cat([v, torch.zeros_like(v).index_add(1, RECEIVERS, e)], -1))
+        return net.decoder(v)
+
+    grads = []
+    for run in (lambda: net.step(x, torch.zeros(2, E, 0))[0], lambda: plain(x)):
+        net.zero_grad()
+        out = run()
+        out.square().sum().backward()
+        grads.append((out.detach(), [p.grad.clone() for p in net.parameters()]))
+    (mine, mine_grads), (reference, reference_grads) = grads
+    torch.testing.assert_close(mine, reference, rtol=1e-10, atol=1e-12)
+    for a, b in zip(mine_grads, reference_grads):
+        torch.testing.assert_close(a, b, rtol=1e-10, atol=1e-12)
+
+
 @pytest.mark.parametrize("scene", ["beam", "mesh"])
 def test_features_made_on_demand_equal_the_full_set(scene):
     from src.graphs.beam import BeamGraph

@@ -104,3 +104,12 @@ class EdgeIndex:
         to_edges, to_nodes = self._matrices("receivers", lead.numel(), messages)
         flat = messages.reshape(-1, messages.shape[-1])
         return _product(to_nodes, to_edges, flat).reshape(*lead, self.n_nodes, -1)
+
+
+def split_by_ends(weight: torch.Tensor, node_size: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """A linear map's ``weight (out, edge + 2 node_size)`` of the concatenated (edge,
+    sender, receiver) input split into the edge's columns ``(out, edge)`` and the end
+    nodes' ``(2 out, node_size)``, sender rows then receiver rows: applied at the nodes and
+    moved by ``EdgeIndex.from_ends``, the latter give the ends' share at N rows, not E."""
+    edge_w, ends_w = weight.split([weight.shape[1] - 2 * node_size, 2 * node_size], dim=1)
+    return edge_w, torch.cat(ends_w.split(node_size, dim=1))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from itertools import islice
+
 import torch
 from torch import nn
 
@@ -14,7 +16,15 @@ class MLP(nn.Sequential):
     op by cloning and copying the whole activation at every backward pass."""
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return super().forward(x.flatten(0, -2)).unflatten(0, x.shape[:-1])
+        return self.after_first(self[0](x.flatten(0, -2))).unflatten(0, x.shape[:-1])
+
+    def after_first(self, rows: torch.Tensor) -> torch.Tensor:
+        """The layers after the first linear one, on its output ``rows (R, width)`` (a
+        tensor of its own, for the in-place ReLU): for callers that compute the first
+        product in parts."""
+        for module in islice(self, 1, None):
+            rows = module(rows)
+        return rows
 
 
 def mlp(inputs: int, width: int, layers: int, outputs: int, layer_norm: bool = False) -> MLP:

@@ -13,7 +13,8 @@ import torch
 from torch import nn
 
 from src.models.graph_inputs import StepInputs, flatten_time
-from src.models.mlp import mlp
+from src.models.incidence import EdgeIndex, split_by_ends
+from src.models.mlp import MLP, mlp
 
 
 class EncodeProcessDecode(nn.Module):
@@ -48,9 +49,22 @@ class EncodeProcessDecode(nn.Module):
         v = self.node_encoder(torch.cat([x.node, x.force, glob], dim=-1))
         e = self.edge_encoder(x.edge)
         for edge_block, node_block in zip(self.edge_blocks, self.node_blocks):
-            e = e + edge_block(torch.cat([e, x.edges.gather(v, "senders"), x.edges.gather(v, "receivers")], dim=-1))
+            e = e + self._edge_update(edge_block, e, v, x.edges)
             v = v + node_block(torch.cat([v, x.edges.aggregate(e)], dim=-1))
         return self.decoder(v), hidden
+
+    @staticmethod
+    def _edge_update(block: MLP, e: torch.Tensor, v: torch.Tensor, edges: EdgeIndex) -> torch.Tensor:
+        """``block`` on each edge's concatenated (edge, sender, receiver) latents, its first
+        linear map applied in parts: the edge's share, and the end nodes' shares computed at
+        the nodes (N rows, not E) and moved to the edges by one product. The same sums,
+        without the (E, 3 latent) copy and with a third of the first layer's edge FLOPs."""
+        first = block[0]
+        edge_w, ends_w = split_by_ends(first.weight, v.shape[-1])
+        ends = torch.matmul(v, ends_w.t()).unflatten(-1, (2, -1))  # (B, N, 2, width)
+        rows = torch.addmm(first.bias, e.flatten(0, -2), edge_w.t())
+        rows += edges.from_ends(ends).flatten(0, -2)
+        return block.after_first(rows).unflatten(0, e.shape[:-1])
 
     def unroll(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Inputs with a time axis ``(B, W, ...)``: without memory, all steps at once."""

@@ -23,6 +23,7 @@ from torch import nn
 
 from src.models.graph_inputs import StepInputs, select_step
 from src.models.gru import EdgeGRU
+from src.models.incidence import split_by_ends
 from src.models.mlp import mlp
 
 
@@ -58,8 +59,7 @@ class Piers(nn.Module):
         The GRU input's linear map is applied in parts: the edge input's share once per
         time step, and the node states' shares at the nodes (N rows, not E), then moved
         to the edges by one gather; the same gates as the concatenated input's."""
-        edge_w, ends_w = self.gru.weight_ih_l0.split([x.edge.shape[-1], 2 * self.node_size], dim=1)
-        ends_w = torch.cat(ends_w.split(self.node_size, dim=1))  # (sender; receiver) x 3 hidden rows
+        edge_w, ends_w = split_by_ends(self.gru.weight_ih_l0, self.node_size)
         edge_gates = torch.matmul(x.edge, edge_w.t()).add_(self.gru.bias_ih_l0)
         z = self.encode(x.node)
         for _ in range(self.message_passing):
