@@ -1,14 +1,14 @@
-"""Gathers from nodes to edges and sums from edges to nodes, as sparse matrix products.
+"""Gathers from nodes to edges and sums from edges to nodes.
 
 A message-passing step moves values between a graph's nodes and its directed edges
-several times. Indexing does this with ``index_select`` / ``index_add_`` along the
-node axis of ``(..., N, C)`` tensors, which on the CPU is slow for the few channels
-these networks move (2-10 x slower than the product below on the plate, and its
-backward slower still). Here the leading axes are flattened into one block-diagonal
-graph and the move is one product with a fixed 0/1 matrix in CSR form; the backward
-pass is the product with its transpose, kept beside it. The matrices are built once per
-number of graphs and dtype. On tiny graphs (the beams' 11 nodes) the product's fixed
-cost of about 10 us makes it slower than indexing; there every call is cheap anyway.
+several times. The leading axes are flattened into one block-diagonal graph, so that
+each move is one call on 2-D rows. A gather reads, per edge row, the node rows of a
+fixed index: one end by ``index_select``, or a sender's and a receiver's channels
+summed by ``embedding_bag``. A sum into the receivers is the product with a fixed 0/1
+matrix in CSR form. Each is the other's backward pass. The CSR product beats
+``index_add_`` 3-7 x for the few channels Piers moves; as a gather it was 1.3-4 x
+slower than ``embedding_bag``, most on Baseline I's 128 channels, whose product also
+copies its operands. Index and matrix are built once per number of graphs and dtype.
 ``tests/test_incidence.py`` checks every move against plain indexing in values and
 gradients.
 """
@@ -18,25 +18,41 @@ from __future__ import annotations
 import warnings
 
 import torch
+import torch.nn.functional as F
 
 
-class _Product(torch.autograd.Function):
-    """``matrix @ x`` with the gradient ``transpose @ grad``."""
+def _gathered(index: torch.Tensor, nodes: torch.Tensor) -> torch.Tensor:
+    """Per row of ``index (R, k)``, the sum of those rows of ``nodes (M, C)``."""
+    if index.shape[1] == 1:
+        return nodes.index_select(0, index[:, 0])
+    return F.embedding_bag(index, nodes.contiguous(), mode="sum")
+
+
+class _Gather(torch.autograd.Function):
+    """Per edge row, the sum of the node rows of ``index (R, k)``; the gradient is the
+    product with ``sums``, the matrix adding each edge row into those node rows."""
 
     @staticmethod
-    def forward(ctx, matrix: torch.Tensor, transpose: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
-        ctx.transpose = transpose
-        return matrix @ x
+    def forward(ctx, index: torch.Tensor, sums: torch.Tensor, nodes: torch.Tensor) -> torch.Tensor:
+        ctx.sums = sums
+        return _gathered(index, nodes)
 
     @staticmethod
     def backward(ctx, grad: torch.Tensor):
-        return None, None, ctx.transpose @ grad.contiguous()
+        return None, None, ctx.sums @ grad.contiguous()
 
 
-def _product(matrix: torch.Tensor, transpose: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
-    if torch.is_grad_enabled() and x.requires_grad:
-        return _Product.apply(matrix, transpose, x)
-    return matrix @ x  # rollouts: no autograd node to build
+class _Sum(torch.autograd.Function):
+    """``sums @ edges``; the gradient is the gather by ``index``."""
+
+    @staticmethod
+    def forward(ctx, index: torch.Tensor, sums: torch.Tensor, edges: torch.Tensor) -> torch.Tensor:
+        ctx.index = index
+        return sums @ edges
+
+    @staticmethod
+    def backward(ctx, grad: torch.Tensor):
+        return None, None, _gathered(ctx.index, grad)
 
 
 def _csr(rows: torch.Tensor, cols: torch.Tensor, shape: tuple[int, int], dtype: torch.dtype) -> torch.Tensor:
@@ -59,8 +75,8 @@ class EdgeIndex:
                 raise ValueError(f"EdgeIndex: {name} outside 0..{n_nodes - 1}")
         self.senders, self.receivers, self.n_nodes = senders, receivers, n_nodes
         self.n_edges = senders.shape[0]
-        # Per move: the node-space column each edge row reads (several columns are summed)
-        # and the node-space width; "ends" reads node rows interleaved as (sender, receiver).
+        # Per move: the node-space rows each edge row reads (several are summed) and the
+        # node-space width; "ends" reads node rows interleaved as (sender, receiver).
         self._moves = {
             "senders": (senders[:, None], n_nodes),
             "receivers": (receivers[:, None], n_nodes),
@@ -68,26 +84,27 @@ class EdgeIndex:
         }
         self._cache: dict[tuple, tuple[torch.Tensor, torch.Tensor]] = {}
 
-    def _matrices(self, move: str, graphs: int, like: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def _move(self, move: str, graphs: int, like: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The block-diagonal graph's node rows per edge row ``(graphs E, k)`` and the
+        matrix summing edge rows into node rows ``(graphs width, graphs E)``."""
         key = (move, graphs, like.dtype, like.device)
         if key not in self._cache:
             cols, width = self._moves[move]
-            graph = torch.arange(graphs, device=like.device)[:, None, None]
-            edge = torch.arange(self.n_edges, device=like.device)[None, :, None]
-            rows = (graph * self.n_edges + edge).expand(graphs, self.n_edges, cols.shape[1]).reshape(-1)
-            cols = (graph * width + cols.to(like.device)[None]).reshape(-1)
-            shape = (graphs * self.n_edges, graphs * width)
-            self._cache[key] = (
-                _csr(rows, cols, shape, like.dtype),
-                _csr(cols, rows, shape[::-1], like.dtype),
-            )
+            offsets = torch.arange(graphs, device=like.device)[:, None, None] * width
+            index = (offsets + cols.to(like.device)[None]).reshape(-1, cols.shape[1])
+            rows = torch.arange(index.shape[0], device=like.device)[:, None].expand_as(index).reshape(-1)
+            self._cache[key] = index, _csr(index.reshape(-1), rows, (graphs * width, index.shape[0]), like.dtype)
         return self._cache[key]
 
     def _edges_from(self, move: str, nodes: torch.Tensor, node_axes: int) -> torch.Tensor:
         lead = nodes.shape[: nodes.dim() - node_axes - 1]
-        to_edges, to_nodes = self._matrices(move, lead.numel(), nodes)
+        index, sums = self._move(move, lead.numel(), nodes)
         flat = nodes.reshape(-1, nodes.shape[-1])
-        return _product(to_edges, to_nodes, flat).reshape(*lead, self.n_edges, -1)
+        if torch.is_grad_enabled() and flat.requires_grad:
+            out = _Gather.apply(index, sums, flat)
+        else:  # rollouts: no autograd node to build
+            out = _gathered(index, flat)
+        return out.reshape(*lead, self.n_edges, -1)
 
     def gather(self, nodes: torch.Tensor, end: str) -> torch.Tensor:
         """Node values ``(..., N, C)`` at each edge's ``end`` ("senders" or "receivers"): ``(..., E, C)``."""
@@ -101,9 +118,13 @@ class EdgeIndex:
     def aggregate(self, messages: torch.Tensor) -> torch.Tensor:
         """Sum edge values ``(..., E, C)`` into their receivers: ``(..., N, C)``."""
         lead = messages.shape[:-2]
-        to_edges, to_nodes = self._matrices("receivers", lead.numel(), messages)
+        index, sums = self._move("receivers", lead.numel(), messages)
         flat = messages.reshape(-1, messages.shape[-1])
-        return _product(to_nodes, to_edges, flat).reshape(*lead, self.n_nodes, -1)
+        if torch.is_grad_enabled() and flat.requires_grad:
+            out = _Sum.apply(index, sums, flat)
+        else:
+            out = sums @ flat
+        return out.reshape(*lead, self.n_nodes, -1)
 
 
 def split_by_ends(weight: torch.Tensor, node_size: int) -> tuple[torch.Tensor, torch.Tensor]:
