@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import sys
 
 import torch
 
@@ -64,9 +65,44 @@ def _start_hidden(module, data: Trajectories, start: int) -> torch.Tensor:
     return module.initial_hidden(force, data.displacement.shape[0])
 
 
+# glibc serves blocks above its largest dynamic mmap threshold (32 MiB on 64-bit) by a
+# fresh mapping at every allocation and unmaps them when freed, so activations above it
+# are faulted in page by page at every step: Baseline I on a 7,938-node plate took 57
+# us per node and step with four trajectories at once, 30 us with one at a time.
+REUSED_BLOCK_BYTES = 32 << 20
+
+
+def graphs_per_block(module) -> int:
+    """How many graphs one step may run at once for its activations to stay within
+    ``REUSED_BLOCK_BYTES``, bounding them by the widest layer on every edge (or node,
+    where there are more) of a graph."""
+    linear = [m for m in module.net.modules() if isinstance(m, torch.nn.Linear)]
+    if not linear:  # no layer to bound (the tests' stand-in networks)
+        return sys.maxsize
+    widest = max(linear, key=lambda m: m.out_features)
+    rows = max(module.edges.n_edges, module.edges.n_nodes)
+    return max(1, REUSED_BLOCK_BYTES // (rows * widest.out_features * widest.weight.element_size()))
+
+
+def in_groups(predict):
+    """Run ``predict(module, data, ...)`` on groups of at most ``graphs_per_block``
+    trajectories and join their predictions."""
+
+    @functools.wraps(predict)
+    def wrapped(module, data: Trajectories, *args, **kwargs) -> Prediction:
+        group, total = graphs_per_block(module), data.displacement.shape[0]
+        if total <= group:
+            return predict(module, data, *args, **kwargs)
+        parts = [predict(module, data.map(lambda x: x[i : i + group]), *args, **kwargs) for i in range(0, total, group)]
+        return torch.cat([p for p, _ in parts]), {k: torch.cat([e[k] for _, e in parts]) for k in parts[0][1]}
+
+    return wrapped
+
+
 @torch.inference_mode()  # no_grad, and no view or version bookkeeping: 2-11 % of a rollout step
 @denormals_flushed()
 @on_module_device
+@in_groups
 def rollout(module, data: Trajectories, start: int, steps: int) -> Prediction:
     """Predicted states of steps start+1 .. start+steps, ``(R, steps, N, D)`` (and
     ``(R, steps, N, k)`` per extra target), from the recorded steps start-2 .. start and
@@ -89,12 +125,15 @@ def rollout(module, data: Trajectories, start: int, steps: int) -> Prediction:
 @torch.inference_mode()
 @denormals_flushed()
 @on_module_device
-def one_step(module, data: Trajectories, start: int = 2, chunk: int = 256) -> Prediction:
+@in_groups
+def one_step(module, data: Trajectories, start: int = 2) -> Prediction:
     """Teacher-forced predictions of steps start+1 .. T-1 from recorded histories (the
-    hidden state runs along the recorded trajectory): ``(R, T-1-start, N, D)``."""
+    hidden state runs along the recorded trajectory): ``(R, T-1-start, N, D)``, in chunks
+    of steps whose graphs (trajectories x steps) stay within ``graphs_per_block``."""
     g = module.graph
     d = data.displacement
     steps = d.shape[1] - 1 - start
+    chunk = max(1, graphs_per_block(module) // d.shape[0])
     hidden = _start_hidden(module, data, start)
     preds, extras = [], {name: [] for name in module.targets}
     for first in range(0, steps, chunk):

@@ -107,3 +107,31 @@ def test_predictions_do_not_depend_on_node_numbering(mesh_runs, model):
         with torch.no_grad():
             outputs.append(module.net.step(module.step_inputs(history, load), hidden)[0])
     torch.testing.assert_close(outputs[1], outputs[0][:, perm], rtol=1e-4, atol=1e-5)
+
+
+@pytest.mark.parametrize("label", ["Piers", "Baseline I"])
+def test_rollouts_in_trajectory_groups_equal_one_batch(mesh_runs, monkeypatch, label):
+    """Groups of one trajectory (and one-step chunks of one step) predict what the whole
+    batch does, stress included."""
+    from src import rollout as inference
+    from src.evaluate import rollout_windows
+
+    _, runs = mesh_runs
+    cfg = runs["plate", label][0]
+    dm = TrajectoryDataModule(cfg.data, cfg.paths.data_dir, 1, 1, 1, ["test"])
+    dm.setup()
+    torch.manual_seed(0)
+    module = build_module(cfg, dm)
+    module.attach(dm.graph, dm.statistics)
+    module.eval()
+    test = dm.trajectories("test")
+    windows = rollout_windows(test, [2], 5)
+    assert windows.displacement.shape[0] > 1 and inference.graphs_per_block(module) >= windows.displacement.shape[0]
+    whole = [inference.rollout(module, windows, 2, 5), inference.one_step(module, test)]
+    monkeypatch.setattr(inference, "REUSED_BLOCK_BYTES", 1)
+    assert inference.graphs_per_block(module) == 1
+    grouped = [inference.rollout(module, windows, 2, 5), inference.one_step(module, test)]
+    for (pred, extras), (ref, ref_extras) in zip(grouped, whole):
+        torch.testing.assert_close(pred, ref, rtol=1e-6, atol=1e-12)
+        assert set(extras) == set(ref_extras) == {"stress"}
+        torch.testing.assert_close(extras["stress"], ref_extras["stress"], rtol=1e-5, atol=1e-7)
