@@ -75,6 +75,16 @@ def test_plate_predicts_and_reports_von_mises_stress(mesh_runs, tmp_path):
     assert "Baseline III" not in text
 
 
+def untrained(cfg):
+    """The test split's data module and an untrained module (fixed seed) in eval mode."""
+    dm = TrajectoryDataModule(cfg.data, cfg.paths.data_dir, 1, 1, 1, ["test"])
+    dm.setup()
+    torch.manual_seed(0)
+    module = build_module(cfg, dm)
+    module.attach(dm.graph, dm.statistics)
+    return dm, module.eval()
+
+
 def permuted_graph(graph_args, perm):
     reference, mesh_pos, cells, node_type, boundary, dt, g = graph_args
     inverse = np.argsort(perm)  # new index of every old node
@@ -87,12 +97,7 @@ def test_predictions_do_not_depend_on_node_numbering(mesh_runs, model):
     cfg = runs["plate", "Piers"][0]
     cfg = compose_config("run", ["scale=tiny", "data=plate", f"model={model}", f"paths.data_dir={cfg.paths.data_dir}",
                                  "paths.output_dir=/unused"])
-    dm = TrajectoryDataModule(cfg.data, cfg.paths.data_dir, 1, 1, 1, ["test"])
-    dm.setup()
-    torch.manual_seed(0)
-    module = build_module(cfg, dm)
-    module.attach(dm.graph, dm.statistics)
-    module.eval()
+    dm, module = untrained(cfg)
     train = dm.sets["train"]
     args = (train["reference_position"], train["mesh_pos"], train["cells"], train["node_type"], train["boundary"],
             train.attrs["dt"], 9.806)
@@ -118,12 +123,7 @@ def test_rollouts_in_trajectory_groups_equal_one_batch(mesh_runs, monkeypatch, l
 
     _, runs = mesh_runs
     cfg = runs["plate", label][0]
-    dm = TrajectoryDataModule(cfg.data, cfg.paths.data_dir, 1, 1, 1, ["test"])
-    dm.setup()
-    torch.manual_seed(0)
-    module = build_module(cfg, dm)
-    module.attach(dm.graph, dm.statistics)
-    module.eval()
+    dm, module = untrained(cfg)
     test = dm.trajectories("test")
     windows = rollout_windows(test, [2], 5)
     assert windows.displacement.shape[0] > 1 and inference.graphs_per_block(module) >= windows.displacement.shape[0]
