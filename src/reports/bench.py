@@ -24,7 +24,7 @@ def read_bench_csv(path: Path) -> pd.DataFrame:
     (from before the column) on the C library's malloc."""
     table = pd.read_csv(path)
     for column, before in (("device", "cpu"), ("allocator", "system")):
-        table[column] = table[column].fillna(before) if column in table.columns else before
+        table[column] = table[column].astype(object).fillna(before) if column in table.columns else before
     return table
 
 
