@@ -6,9 +6,9 @@ each move is one call on 2-D rows. A gather reads, per edge row, the node rows o
 fixed index: one end by ``index_select``, or a sender's and a receiver's channels
 summed by ``embedding_bag``. A sum into the receivers is the product with a fixed 0/1
 matrix in CSR form. Each is the other's backward pass. The CSR product beats
-``index_add_`` 3-7 x for the few channels Piers moves; as a gather it was 1.3-4 x
-slower than ``embedding_bag``, most on Baseline I's 128 channels, whose product also
-copies its operands. Index and matrix are built once per number of graphs and dtype.
+``index_add_`` 3-7 x for the few channels Piers moves; as a gather it copies its
+operands and was 1.9-4.9 x slower for one end, 1.0-4.5 x for both, most on Baseline I's
+128 channels. Index and matrix are built once per number of graphs and dtype.
 ``tests/test_incidence.py`` checks every move against plain indexing in values and
 gradients.
 """
