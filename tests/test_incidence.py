@@ -64,3 +64,13 @@ def test_an_index_outside_the_nodes_is_refused_by_name(end):
     index[end] = torch.tensor([0, N])
     with pytest.raises(ValueError, match=f"{end} outside 0..{N - 1}"):
         EdgeIndex(index["senders"], index["receivers"], N)
+
+
+def test_a_graph_without_edges_moves_nothing():
+    none = torch.zeros(0, dtype=torch.long)
+    edges = EdgeIndex(none, none, N)
+    x = torch.randn(3, N, 2, 4, dtype=torch.float64, requires_grad=True)
+    assert edges.from_ends(x).shape == (3, 0, 4) and edges.gather(x[:, :, 0], "senders").shape == (3, 0, 4)
+    edges.from_ends(x).sum().backward()
+    assert torch.equal(x.grad, torch.zeros_like(x))
+    assert torch.equal(edges.aggregate(torch.randn(3, 0, 4)), torch.zeros(3, N, 4))

@@ -104,7 +104,7 @@ class EdgeIndex:
             out = _Gather.apply(index, sums, flat)
         else:  # rollouts: no autograd node to build
             out = _gathered(index, flat)
-        return out.reshape(*lead, self.n_edges, -1)
+        return out.reshape(*lead, self.n_edges, nodes.shape[-1])
 
     def gather(self, nodes: torch.Tensor, end: str) -> torch.Tensor:
         """Node values ``(..., N, C)`` at each edge's ``end`` ("senders" or "receivers"): ``(..., E, C)``."""
@@ -124,7 +124,7 @@ class EdgeIndex:
             out = _Sum.apply(index, sums, flat)
         else:
             out = sums @ flat
-        return out.reshape(*lead, self.n_nodes, -1)
+        return out.reshape(*lead, self.n_nodes, messages.shape[-1])
 
 
 def split_by_ends(weight: torch.Tensor, node_size: int) -> tuple[torch.Tensor, torch.Tensor]:
