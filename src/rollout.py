@@ -65,19 +65,20 @@ def _start_hidden(module, data: Trajectories, start: int) -> torch.Tensor:
     return module.initial_hidden(force, data.displacement.shape[0])
 
 
-# glibc serves blocks above its largest dynamic mmap threshold (32 MiB on 64-bit) by a
-# fresh mapping at every allocation and unmaps them when freed, so activations above it
-# are faulted in page by page at every step: Baseline I on a 7,938-node plate took 57
-# us per node and step with four trajectories at once, 30 us with one at a time.
+# On the CPU, glibc serves blocks above its largest dynamic mmap threshold (32 MiB on
+# 64-bit) by a fresh mapping at every allocation and unmaps them when freed, so
+# activations above it are faulted in page by page at every step: Baseline I on a
+# 7,938-node plate took 57 us per node and step with four trajectories at once, 30 us
+# with one at a time. (A GPU's caching allocator keeps its blocks.)
 REUSED_BLOCK_BYTES = 32 << 20
 
 
 def graphs_per_block(module) -> int:
-    """How many graphs one step may run at once for its activations to stay within
-    ``REUSED_BLOCK_BYTES``, bounding them by the widest layer on every edge (or node,
-    where there are more) of a graph."""
+    """How many graphs one step may run at once on the CPU for its activations to stay
+    within ``REUSED_BLOCK_BYTES``, bounding them by the widest layer on every edge (or
+    node, where there are more) of a graph; on other devices, all."""
     linear = [m for m in module.net.modules() if isinstance(m, torch.nn.Linear)]
-    if not linear:  # no layer to bound (the tests' stand-in networks)
+    if module.device.type != "cpu" or not linear:  # nothing to bound (or the tests' stand-in networks)
         return sys.maxsize
     widest = max(linear, key=lambda m: m.out_features)
     rows = max(module.edges.n_edges, module.edges.n_nodes)

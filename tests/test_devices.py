@@ -61,3 +61,12 @@ def test_the_benchmarks_refuse_a_device_they_cannot_use(tmp_path, device, messag
     )
     assert done.returncode == 2 and f"--device {device}" in done.stderr and message in done.stderr
     assert len(done.stderr.strip().splitlines()) == 1 and not (tmp_path / "bench").exists()
+
+
+def test_rollouts_run_in_groups_only_on_the_cpu(tmp_path):
+    from src.rollout import graphs_per_block
+
+    _, _, module = untrained_model(["data=plate", "model=baseline1"], ["scale=tiny", f"paths.data_dir={tmp_path}"],
+                                   torch.device("cpu"))
+    assert graphs_per_block(module) < sys.maxsize
+    assert graphs_per_block(module.to(META)) == sys.maxsize

@@ -57,7 +57,7 @@ class EncodeProcessDecode(nn.Module):
     def _edge_update(block: MLP, e: torch.Tensor, v: torch.Tensor, edges: EdgeIndex) -> torch.Tensor:
         """``block`` on each edge's concatenated (edge, sender, receiver) latents, its first
         linear map applied in parts: the edge's share, and the end nodes' shares computed at
-        the nodes (N rows, not E) and moved to the edges by one product. The same sums,
+        the nodes (N rows, not E) and moved to the edges by one gather. The same sums,
         without the (E, 3 latent) copy and with a third of the first layer's edge FLOPs."""
         first = block[0]
         edge_w, ends_w = split_by_ends(first.weight, v.shape[-1])
