@@ -74,15 +74,14 @@ REUSED_BLOCK_BYTES = 32 << 20
 
 
 def graphs_per_block(module) -> int:
-    """How many graphs one step may run at once on the CPU for its activations to stay
-    within ``REUSED_BLOCK_BYTES``, bounding them by the widest layer on every edge (or
-    node, where there are more) of a graph; on other devices, all."""
-    linear = [m for m in module.net.modules() if isinstance(m, torch.nn.Linear)]
-    if module.device.type != "cpu" or not linear:  # nothing to bound (or the tests' stand-in networks)
+    """How many graphs one step may run at once on the CPU for its largest activation
+    (the network's ``activation_size``) to stay within ``REUSED_BLOCK_BYTES``; on other
+    devices, all."""
+    net = module.net
+    if module.device.type != "cpu" or not hasattr(net, "activation_size"):  # (or the tests' stand-ins)
         return sys.maxsize
-    widest = max(linear, key=lambda m: m.out_features)
-    rows = max(module.edges.n_edges, module.edges.n_nodes)
-    return max(1, REUSED_BLOCK_BYTES // (rows * widest.out_features * widest.weight.element_size()))
+    floats = net.activation_size(module.edges.n_nodes, module.edges.n_edges)
+    return max(1, REUSED_BLOCK_BYTES // (floats * next(net.parameters()).element_size()))
 
 
 def in_groups(predict):

@@ -42,6 +42,11 @@ class EncodeProcessDecode(nn.Module):
             mlp(2 * latent, width, layers, latent, layer_norm=True) for _ in range(message_passing)
         )
         self.decoder = mlp(latent, width, layers, out)
+        self.widest = max(width, latent)
+
+    def activation_size(self, n_nodes: int, n_edges: int) -> int:
+        """Entries of one graph's largest activation in a step: a layer on every edge."""
+        return max(n_nodes, n_edges) * self.widest
 
     def step(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         b, n = x.node.shape[:2]

@@ -51,7 +51,13 @@ class Piers(nn.Module):
         self.decoder = mlp(node_size, width, layers, out)
         self.hidden_size = hidden_size
         self.node_size = node_size
+        self.width = width
         self.message_passing = message_passing
+
+    def activation_size(self, n_nodes: int, n_edges: int) -> int:
+        """Entries of one graph's largest activation in a step: the MLPs' widest layer on
+        the nodes, or the GRU's gates on the edges."""
+        return max(n_nodes * self.width, n_edges * 3 * self.hidden_size)
 
     def step(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """One time step: ``hidden (B, E, hidden_size)`` -> accelerations, new hidden.
