@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import sys
 
 import torch
 
 from src.data.datamodule import Trajectories
 from src.kinematics import integrate
+from src.models.groups import graphs_per_block
 
 Prediction = tuple[torch.Tensor, dict[str, torch.Tensor]]  # displacements, extra targets
 
@@ -65,28 +65,10 @@ def _start_hidden(module, data: Trajectories, start: int) -> torch.Tensor:
     return module.initial_hidden(force, data.displacement.shape[0])
 
 
-# On the CPU, glibc serves blocks above its largest dynamic mmap threshold (32 MiB on
-# 64-bit) by a fresh mapping at every allocation and unmaps them when freed, so
-# activations above it are faulted in page by page at every step: Baseline I on a
-# 7,938-node plate took 57 us per node and step with four trajectories at once, 30 us
-# with one at a time. (A GPU's caching allocator keeps its blocks.)
-REUSED_BLOCK_BYTES = 32 << 20
-
-
-def graphs_per_block(module) -> int:
-    """How many graphs one step may run at once on the CPU for its largest activation
-    (the network's ``activation_size``) to stay within ``REUSED_BLOCK_BYTES``; on other
-    devices, all."""
-    net = module.net
-    if module.device.type != "cpu" or not hasattr(net, "activation_size"):  # (or the tests' stand-ins)
-        return sys.maxsize
-    floats = net.activation_size(module.edges.n_nodes, module.edges.n_edges)
-    return max(1, REUSED_BLOCK_BYTES // (floats * next(net.parameters()).element_size()))
-
-
 def in_groups(predict):
     """Run ``predict(module, data, ...)`` on groups of at most ``graphs_per_block``
-    trajectories and join their predictions."""
+    trajectories (``src/models/groups.py``: on the CPU, within the blocks glibc reuses)
+    and join their predictions."""
 
     @functools.wraps(predict)
     def wrapped(module, data: Trajectories, *args, **kwargs) -> Prediction:

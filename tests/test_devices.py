@@ -63,8 +63,8 @@ def test_the_benchmarks_refuse_a_device_they_cannot_use(tmp_path, device, messag
     assert len(done.stderr.strip().splitlines()) == 1 and not (tmp_path / "bench").exists()
 
 
-def test_rollouts_run_in_groups_only_on_the_cpu(tmp_path):
-    from src.rollout import graphs_per_block
+def test_batches_run_in_groups_only_on_the_cpu(tmp_path):
+    from src.models.groups import graphs_per_block
 
     _, _, module = untrained_model(["data=plate", "model=baseline1"], ["scale=tiny", f"paths.data_dir={tmp_path}"],
                                    torch.device("cpu"))

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import torch
 
-from src.data.datamodule import TrajectoryDataModule
+from src.data.datamodule import TrajectoryDataModule, WindowDataset
 from src.graphs.mesh import MeshGraph
 from src.reports.tables import collect, write_tables
 from src.run import build_module, train_and_evaluate
@@ -120,6 +120,7 @@ def test_rollouts_in_trajectory_groups_equal_one_batch(mesh_runs, monkeypatch, l
     batch does, stress included."""
     from src import rollout as inference
     from src.evaluate import rollout_windows
+    from src.models import groups
 
     _, runs = mesh_runs
     cfg = runs["plate", label][0]
@@ -128,10 +129,49 @@ def test_rollouts_in_trajectory_groups_equal_one_batch(mesh_runs, monkeypatch, l
     windows = rollout_windows(test, [2], 5)
     assert windows.displacement.shape[0] > 1 and inference.graphs_per_block(module) >= windows.displacement.shape[0]
     whole = [inference.rollout(module, windows, 2, 5), inference.one_step(module, test)]
-    monkeypatch.setattr(inference, "REUSED_BLOCK_BYTES", 1)
+    monkeypatch.setattr(groups, "REUSED_BLOCK_BYTES", 1)
     assert inference.graphs_per_block(module) == 1
     grouped = [inference.rollout(module, windows, 2, 5), inference.one_step(module, test)]
     for (pred, extras), (ref, ref_extras) in zip(grouped, whole):
         torch.testing.assert_close(pred, ref, rtol=1e-6, atol=1e-12)
         assert set(extras) == set(ref_extras) == {"stress"}
         torch.testing.assert_close(extras["stress"], ref_extras["stress"], rtol=1e-5, atol=1e-7)
+
+
+@pytest.mark.parametrize("label", ["Piers", "Baseline I"])
+def test_training_in_window_groups_equals_one_batch(mesh_runs, monkeypatch, label):
+    """A batch's losses (stress included) and gradients, noise on, taken one window at a
+    time are the whole batch's; so are its losses without autograd (validation)."""
+    from src.models import groups
+
+    _, runs = mesh_runs
+    dm, module = untrained(runs["plate", label][0])
+    module.train()
+    assert module.hparams.noise["std"] > 0
+    window = 3
+    batch = next(iter(torch.utils.data.DataLoader(WindowDataset(dm.trajectories("test"), window, 5), batch_size=3)))
+
+    def losses_and_gradients():
+        torch.manual_seed(1)
+        module.zero_grad()
+        losses = module.window_loss(batch, train=True)
+        losses["loss"].backward()
+        with torch.no_grad():
+            validation = module.window_loss(batch, train=False)
+        grads = [None if p.grad is None else p.grad.clone() for p in module.parameters()]
+        return {k: v.detach() for k, v in losses.items()}, validation, grads
+
+    whole = losses_and_gradients()
+    assert groups.graphs_per_block(module, window) >= 3
+    monkeypatch.setattr(groups, "REUSED_BLOCK_BYTES", 1)
+    assert groups.graphs_per_block(module, window) == 1
+    grouped = losses_and_gradients()
+    for ours, reference in zip(grouped[:2], whole[:2]):
+        assert set(ours) == set(reference) and "stress" in ours
+        for name in ours:
+            torch.testing.assert_close(ours[name], reference[name], rtol=1e-5, atol=1e-8)
+    assert sum(g is not None for g in whole[2]) > 0
+    for ours, reference in zip(grouped[2], whole[2]):
+        assert (ours is None) == (reference is None)
+        if ours is not None:
+            torch.testing.assert_close(ours, reference, rtol=1e-4, atol=1e-7)

@@ -29,6 +29,7 @@ from src.graphs.statistics import Statistics
 from src.kinematics import acceleration
 from src.metrics import rmse
 from src.models.graph_inputs import StepInputs
+from src.models.groups import graphs_per_block, losses_in_groups
 from src.models.incidence import EdgeIndex
 from src.models.normalization import Normalizer
 from src.rollout import rollout
@@ -197,12 +198,28 @@ class SimulatorModule(L.LightningModule):
     # --- training ---------------------------------------------------------------------
 
     def window_loss(self, batch: dict[str, torch.Tensor], train: bool) -> dict[str, torch.Tensor]:
-        g = self.graph
+        """The batch's losses, its noise drawn for the whole batch; on the CPU in groups of
+        windows whose activations stay within the blocks glibc reuses (``losses_in_groups``)."""
         d = batch["displacement"]
         w = d.shape[1] - 3
         following = d[:, 3 : w + 3]  # the recorded states the window steps reach
         if train and self.hparams.noise["std"] > 0:
             d, following = self._add_noise(d, following)
+        total, group = d.shape[0], graphs_per_block(self, w)
+        if total <= group:
+            return self._losses(batch, d, following)
+
+        def losses_of(rows: slice) -> dict[str, torch.Tensor]:
+            return self._losses({k: v[rows] for k, v in batch.items()}, d[rows], following[rows])
+
+        return losses_in_groups(losses_of, total, group, [p for p in self.parameters() if p.requires_grad])
+
+    def _losses(
+        self, batch: dict[str, torch.Tensor], d: torch.Tensor, following: torch.Tensor
+    ) -> dict[str, torch.Tensor]:
+        """Eq. 12 on windows of (noisy) displacements ``d`` and the states they reach."""
+        g = self.graph
+        w = following.shape[1]
         history = torch.stack([d[:, 0:w], d[:, 1 : w + 1], d[:, 2 : w + 2]], dim=2)
         target = acceleration(d[:, 1 : w + 1], d[:, 2 : w + 2], following, g.dt)
         inputs = self.step_inputs(history, batch.get("external_force"))

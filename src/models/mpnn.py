@@ -44,9 +44,10 @@ class EncodeProcessDecode(nn.Module):
         self.decoder = mlp(latent, width, layers, out)
         self.widest = max(width, latent)
 
-    def activation_size(self, n_nodes: int, n_edges: int) -> int:
-        """Entries of one graph's largest activation in a step: a layer on every edge."""
-        return max(n_nodes, n_edges) * self.widest
+    def activation_size(self, n_nodes: int, n_edges: int, steps: int = 1) -> int:
+        """Entries of one graph's largest activation in a pass over ``steps`` steps: a layer
+        on every edge, for all steps at once (``unroll``)."""
+        return steps * max(n_nodes, n_edges) * self.widest
 
     def step(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         b, n = x.node.shape[:2]
