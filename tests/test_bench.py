@@ -117,3 +117,22 @@ def test_rows_are_replaced_per_device_and_rows_from_before_devices_count_as_cpu(
     record("rollout.csv", pd.DataFrame([{**key, "device": "NVIDIA H100", "speedup": 30.0}]), tmp_path)
     rows = pd.read_csv(tmp_path / "bench" / "rollout.csv")
     assert sorted(zip(rows.device, rows.speedup)) == [("NVIDIA H100", 30.0), ("cpu", 2.0)]
+
+
+def test_a_scaling_target_is_met_only_if_rollouts_and_training_both_meet_it(tmp_path):
+    from src.reports.bench import write_bench_summary
+
+    bench_dir = tmp_path / "bench"
+    bench_dir.mkdir()
+    rows = [
+        {"scene": "plate", "method": method, "device": "cpu", "nodes": nodes, "exponent": rollout,
+         "train_exponent": train, "rollout_seconds_per_step": 1e-3 * nodes,
+         "train_seconds_per_window_step": 1e-3 * nodes, "date": "today"}
+        for method, rollout, train in (("piers", 0.9, 1.0), ("baseline1", 1.0, 1.2), ("slow", 1.2, 0.9))
+        for nodes in (100, 1000)
+    ]
+    pd.DataFrame(rows).to_csv(bench_dir / "scaling.csv", index=False)
+    summary = write_bench_summary(bench_dir).read_text()
+    verdicts = {line.split("|")[2].strip(): line.split("|")[-2].strip() for line in summary.splitlines()
+                if line.startswith("| plate")}
+    assert verdicts == {"piers": "meets nodes^1", "baseline1": "misses nodes^1", "slow": "misses nodes^1"}

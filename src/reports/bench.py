@@ -95,9 +95,9 @@ def write_bench_summary(bench_dir: Path) -> Path:
         per = s.groupby(["scene", "method", "device"], sort=False).agg(
             nodes=("nodes", lambda n: f"{n.min()}-{n.max()}"), exponent=("exponent", "first"),
             train_exponent=("train_exponent", "first"), date=("date", "first")).reset_index()
-        per["target"] = [
-            "" if m == "solver" else f"{_meets(e <= goal + SLACK)} nodes^{goal:g}"
-            for m, e in zip(per.method, per.exponent)
+        per["target"] = [  # a model's rollouts and its training alike
+            "" if m == "solver" else f"{_meets(max(e, t) <= goal + SLACK)} nodes^{goal:g}"
+            for m, e, t in zip(per.method, per.exponent, per.train_exponent)
         ]
         for (scene, device), rows in s.groupby(["scene", "device"]):
             suffix = "" if device == "cpu" else "_" + "".join(c if c.isalnum() else "_" for c in device)
@@ -105,7 +105,8 @@ def write_bench_summary(bench_dir: Path) -> Path:
         shown = [c for c in per.columns if c != "device"]  # _section puts it after the method
         lines += _section("Scaling with mesh size (`scaling`)", per.round(2), shown, [
             "Exponent: least-squares slope of log cost per trajectory-step against log nodes (the solver's cost "
-            f"includes the substeps its stable limit demands); within {SLACK} of the target counts as meeting it. "
+            f"includes the substeps its stable limit demands); a model meets the target when its rollout and its "
+            f"training exponent are both within {SLACK} of it. "
             "Per-size rows: scaling.csv; plots: scaling_<scene>.png (scaling_<scene>_<GPU>.png on a GPU)."])
     if "generate" in read:
         g = read["generate"]
