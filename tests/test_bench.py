@@ -28,8 +28,11 @@ def test_train_benchmark_reports_throughput_against_the_matmul_peak(tmp_path):
     assert "window-steps/s" in done.stdout and "fraction" in done.stdout
     row = pd.read_csv(out / "bench" / "train.csv").iloc[0]
     assert row["gflops_matmul_peak"] > 0 and 0 < row["fraction_of_peak"] < 1.5
-    # the products replayed alone are part of the iteration: faster than all of it
-    assert 0 < row["products_share_of_time"] < 1 and row["products_alone_fraction"] > row["fraction_of_peak"]
+    # the same products' time alone over the iteration's; not asserted below 1, which is
+    # timing (a loaded machine's replay can take longer than the iteration did)
+    assert row["products_share_of_time"] > 0 and row["products_alone_fraction"] > 0
+    assert row["products_share_of_time"] == pytest.approx(
+        row["fraction_of_peak"] / row["products_alone_fraction"], rel=0.01, abs=1e-3)
     assert row["allocator"] == allocator()  # the bench inherits this process's environment, LD_PRELOAD included
 
 
