@@ -93,6 +93,7 @@ def model_rows(cfg: DictConfig) -> list[dict[str, Any]]:
     return [
         {
             "method": run["row"],
+            "model": run["label"],
             "nodes": None,
             "substep_s": None,
             "train_seconds": run["train_seconds"],

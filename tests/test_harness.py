@@ -9,6 +9,7 @@ import sys
 
 import h5py
 import numpy as np
+import pandas as pd
 import pytest
 import torch
 
@@ -18,7 +19,7 @@ from src.evaluate import rollout_windows
 from src.kinematics import acceleration
 from src.models.module import SimulatorModule
 from src.provenance import ROOT
-from src.reports.tables import REFERENCE, collect, write_tables
+from src.reports.tables import REFERENCE, collect, format_table, summarise, write_tables
 from src.rollout import flushing_subnormals, rollout
 from src.run import build_module, check_checkpoint, signature, train_and_evaluate
 from tests.conftest import compose_config
@@ -104,6 +105,25 @@ def test_report_builds_a_table_from_the_runs(finished_runs, tmp_path):
     assert "train (s)" in text and "solver (ms/step)" in text and "commits:" in text
     assert (tmp_path / "elastic_beam" / "table2_tiny.csv").exists()
     assert (tmp_path / "elastic_beam" / "table2_tiny.tex").exists()
+
+
+def test_table_cells_say_how_many_seeds_diverged_before_a_horizon():
+    def run(label, seed, rmse_100, diverged_at):
+        return {"label": label, "seed": seed, "unit": 1e-3, "one_step_rmse": 1e-4 * (seed + 1), 100: rmse_100,
+                "diverged_at": diverged_at, "train_seconds": 10.0 * (seed + 1), "rollout_seconds_per_step": 1e-3,
+                "solver_seconds_per_step": 2e-3}
+
+    df = pd.DataFrame(
+        [run("Piers", s, None, 57 + s) for s in range(3)]
+        + [run("Baseline I", 0, 2e-3, None), run("Baseline I", 1, None, 80), run("Baseline I", 2, 4e-3, None)]
+        + [run(REFERENCE, s, 3e-3, None) for s in range(3)]
+    )
+    table = format_table(summarise(df), [100])
+    assert table.loc["Piers", "100-step"] == "diverged at step 57"
+    assert table.loc["Baseline I", "100-step"] == "diverged at step 80 (1 of 3 seeds)"
+    assert table.loc[REFERENCE, "100-step"] == "3.00"
+    assert table.loc["Piers", "1-step"] == "0.20 ± 0.08" and table.loc["Piers", "train (s)"] == "20"
+    assert table["seeds"].tolist() == [3, 3, 3]
 
 
 def test_checkpoint_reloads_and_gives_the_same_predictions(finished_runs):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -52,21 +53,28 @@ def cost_csv(rows: list[dict[str, Any]], horizons: list[int]) -> pd.DataFrame:
 
 def cost_figure(rows: list[dict[str, Any]], horizons: list[int], panels: int, unit: float, si: str, path: Path) -> Path:
     """Rollout RMSE against seconds per trajectory and step, one panel per horizon;
-    solver variants as circles, learned models as squares (training time in the legend)."""
+    solver variants as circles, learned models as squares, a model's seeds in one colour
+    (mean training time in the legend)."""
     chosen = sorted({horizons[round(i)] for i in np.linspace(0, len(horizons) - 1, min(panels, len(horizons)))})
     fig, axes = plt.subplots(1, len(chosen), figsize=(4.2 * len(chosen), 3.8), squeeze=False)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    names = list(dict.fromkeys(r.get("model", r["method"]) for r in rows))
+    seeds = Counter(r["model"] for r in rows if "model" in r)
+    trained = {m: np.mean([r["train_seconds"] for r in rows if r.get("model") == m]) for m in seeds}
     for ax, horizon in zip(axes[0], chosen):
-        for i, r in enumerate(rows):
+        for r in rows:
             value = r["rollout_rmse"].get(str(horizon))
-            colour = colours[i % len(colours)]
+            name = r.get("model", r["method"])
+            colour = colours[names.index(name) % len(colours)]
             if value is None or not r.get("seconds_per_step"):
                 continue  # diverged or refused: in the table, not on a log axis
             if value == 0.0:  # the reference itself: its cost as a line
                 ax.axvline(r["seconds_per_step"], color=colour, ls="--", lw=1, label=f"{r['method']} (reference)")
                 continue
-            learned = r.get("train_seconds") is not None
-            label = f"{r['method']} (trained {r['train_seconds']:.0f} s)" if learned else r["method"]
+            learned = name in seeds
+            label = name
+            if learned:
+                label += f" (trained {trained[name]:.0f} s" + (f", {seeds[name]} seeds)" if seeds[name] > 1 else ")")
             ax.scatter(r["seconds_per_step"], value / unit, marker="s" if learned else "o", s=40, color=colour,
                        label=label)
         ax.set(xscale="log", yscale="log", title=f"{horizon}-step rollout", xlabel="seconds per trajectory and step",

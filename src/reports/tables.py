@@ -110,6 +110,7 @@ def summarise(df: pd.DataFrame) -> pd.DataFrame:
         out[(col, "std")] = grouped[col].std(ddof=0) / unit
         # A horizon some seed did not reach before diverging has no mean.
         out[(col, "mean")] = out[(col, "mean")].where(grouped[col].count() == grouped.size())
+        out[(col, "reached")] = grouped[col].count()
     out[("diverged_at", "min")] = grouped["diverged_at"].min()
     for col in ("train_seconds", "rollout_seconds_per_step", "solver_seconds_per_step"):
         out[(col, "mean")] = grouped[col].mean()
@@ -127,10 +128,13 @@ def format_table(summary: pd.DataFrame, horizons: list[int]) -> pd.DataFrame:
         for label, row in summary.iterrows():
             mean, std = row[(col, "mean")], row[(col, "std")]
             if pd.isna(mean):
-                step = row[("diverged_at", "min")]
-                cells.append(f"diverged at step {int(step)}" if pd.notna(step) else "-")
+                step, seeds, reached = row[("diverged_at", "min")], int(row[("seeds", "n")]), int(row[(col, "reached")])
+                # Which share of the seeds diverged says whether a model or one seed's rounding fails.
+                share = f" ({seeds - reached} of {seeds} seeds)" if reached else ""
+                cells.append(f"diverged at step {int(step)}{share}" if pd.notna(step) else "-")
                 continue
-            text = f"{mean:.2f}" + (f" ± {std:.2f}" if row[("seeds", "n")] > 1 else "")
+            # The reference integrator does not depend on the seed: no spread to show.
+            text = f"{mean:.2f}" + (f" ± {std:.2f}" if row[("seeds", "n")] > 1 and label != REFERENCE else "")
             if piers is not None and label not in ("Piers", REFERENCE) and pd.notna(piers[(col, "mean")]):
                 text += f" ({(mean - piers[(col, 'mean')]) / mean * 100:.2f}%)"
             cells.append(text)
