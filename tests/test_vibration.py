@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import json
 import math
 
+import h5py
 import numpy as np
+import pandas as pd
 import pytest
 
 from src.metrics import vibration_errors, vibration_keys
+from src.reports.tables import DISPLACEMENT
+from src.reports.vibration import write_vibration
 
 DT, STEPS, HZ = 0.01, 400, 5.0  # 20 periods, the frequency on an FFT bin
 
@@ -49,3 +54,24 @@ def test_a_diverged_rollout_has_no_numbers():
     bad[0, -1, 0, 0] = np.inf
     assert all(math.isnan(v) for v in errors(bad, signal()).values())
     assert list(errors(bad, signal())) == vibration_keys(3)
+
+
+def test_the_report_averages_the_seeds_that_stayed_finite_and_says_how_many(tmp_path):
+    amplitudes = {0: 2.0, 1: 3.0, 2: None}  # seed 2 diverged
+    runs = []
+    for seed, amplitude in amplitudes.items():
+        run = tmp_path / f"seed{seed}"
+        run.mkdir()
+        (run / "metrics.json").write_text(json.dumps({"config": {"data": {"dt": DT}}}))
+        pred = signal(amplitude) if amplitude else np.full_like(signal(), np.nan)
+        with h5py.File(run / "rollouts.h5", "w") as f:
+            f["prediction"], f["ground_truth"] = pred, signal()
+        runs.append({"study": None, "quantity": DISPLACEMENT, "label": "Baseline I", "scene": "plate",
+                     "scale": "tiny", "table": "table5", "seed": seed, "run_dir": str(run),
+                     "diverged_at": None if amplitude else 57, "commit": "c", "machine": "m", "date": "d",
+                     "train_seconds": 1.0})
+    [written] = write_vibration(pd.DataFrame(runs), tmp_path, active=0.1, bands=3)
+    row = next(line for line in written.read_text().splitlines() if line.startswith("| Baseline I"))
+    # RMS amplitude 2x and 3x the truth's: 100 % and 200 % too large, 150 % on average.
+    assert "| 150.0 (2 of 3 seeds) |" in row
+    assert "sweeps=seeds experiment=table5" in written.read_text()

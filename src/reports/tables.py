@@ -180,13 +180,18 @@ def write_tables(df: pd.DataFrame, incomplete: list[str], out: Path) -> list[Pat
                 "",
                 _write_quantity(extra, base.with_name(f"{stem}_{quantity}"), with_times=False).to_markdown(),
             ]
-        seeds = "sweeps=seeds " if models["seed"].nunique() > 1 else ""
-        command = f"`python -m src.run {seeds}experiment={first['table']} scale={scale}` then `python -m src.report`"
+        command = table_command(models, scale)
         left_out = [p for p in incomplete if f"/{scene}/{scale}/" in p and f"/{STUDIES}/" not in p]
         note += ["", *provenance_notes(command, models, left_out)]
         write_text(base.with_suffix(".md"), "\n".join(note) + "\n")
         written.append(base.with_suffix(".md"))
     return written
+
+
+def table_command(runs: pd.DataFrame, scale: str) -> str:
+    """The command that makes a table's runs (with the seeds sweep when they have several seeds)."""
+    seeds = "sweeps=seeds " if runs["seed"].nunique() > 1 else ""
+    return f"`python -m src.run {seeds}experiment={runs['table'].iloc[0]} scale={scale}` then `python -m src.report`"
 
 
 def _write_quantity(runs: pd.DataFrame, base: Path, with_times: bool) -> pd.DataFrame:

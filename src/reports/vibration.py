@@ -15,7 +15,7 @@ import pandas as pd
 from src.atomic import write_text
 from src.metrics import vibration_errors, vibration_keys
 from src.reports.index import provenance_notes
-from src.reports.tables import DISPLACEMENT, REFERENCE, ROWS
+from src.reports.tables import DISPLACEMENT, REFERENCE, ROWS, table_command
 
 # Shown as percentages, except the phase (degrees).
 HEADINGS = {"frequency": "frequency (%)", "amplitude": "RMS amplitude (%)", "phase": "phase (deg)"}
@@ -35,39 +35,44 @@ def write_vibration(df: pd.DataFrame, out: Path, active: float, bands: int) -> l
                 for _, r in runs.iterrows()]
         frame = pd.DataFrame(rows)
         grouped = frame.groupby("label")
-        summary = grouped[vibration_keys(bands)].mean()
+        order = [r for r in ROWS if r in grouped.groups]
+        # A diverged rollout has no spectrum: the mean is over the seeds that stayed finite.
+        summary = frame[frame["diverged_at"].isna()].groupby("label")[vibration_keys(bands)].mean().reindex(order)
         summary["diverged_at"] = grouped["diverged_at"].min()
-        summary = summary.loc[[r for r in ROWS if r in summary.index]]
+        summary["seeds"] = grouped.size()
+        summary["finite"] = frame["diverged_at"].isna().groupby(frame["label"]).sum()
         base = out / str(scene) / ("vibration" if scale == "default" else f"vibration_{scale}")
         write_text(base.with_suffix(".csv"), summary.to_csv(index_label="model"))
         shown = pd.DataFrame(index=summary.index)
         for key in vibration_keys(bands):
             heading = HEADINGS.get(key, f"PSD {key.removeprefix('psd_')} band (%)")
             factor = math.degrees(1.0) if key == "phase" else 100.0
-            shown[heading] = [
-                f"diverged at step {int(d)}" if pd.notna(d) else f"{v * factor:.1f}"
-                for v, d in zip(summary[key], summary["diverged_at"])
-            ]
+            shown[heading] = [_cell(row, key, factor) for _, row in summary.iterrows()]
         shown.index.name = "Model"
         horizon = _horizon(runs["run_dir"].iloc[0])
         text = [
             f"# Vibration-pattern errors: {scene} ({scale} scale)",
             "",
-            f"Over the {horizon}-step test rollouts of the table's runs (mean over seeds), per node and degree "
+            f"Over the {horizon}-step test rollouts of the table's runs (mean over the seeds whose rollouts stayed "
+            "finite, their share in brackets where some diverged), per node and degree "
             f"of freedom moving with at least {active:g} x the largest RMS of its rollout: relative error of the "
             "dominant frequency and of the RMS amplitude, phase lag at the true dominant frequency (cross-spectrum), "
             f"and relative error of the spectral power in {bands} equal bands up to the Nyquist frequency.",
             "",
             shown.to_markdown(),
             "",
-            *provenance_notes(
-                f"`python -m src.run experiment={runs['table'].iloc[0]} scale={scale}` then `python -m src.report`",
-                runs,
-            ),
+            *provenance_notes(table_command(runs, scale), runs),
         ]
         write_text(base.with_suffix(".md"), "\n".join(text) + "\n")
         written.append(base.with_suffix(".md"))
     return written
+
+
+def _cell(row: pd.Series, key: str, factor: float) -> str:
+    finite, seeds = int(row["finite"]), int(row["seeds"])
+    if not finite:
+        return f"diverged at step {int(row['diverged_at'])}"
+    return f"{row[key] * factor:.1f}" + (f" ({finite} of {seeds} seeds)" if finite < seeds else "")
 
 
 def _horizon(run_dir: str) -> int:
