@@ -108,9 +108,9 @@ def summarise(df: pd.DataFrame) -> pd.DataFrame:
     for col in errors:
         out[(col, "mean")] = grouped[col].mean() / unit
         out[(col, "std")] = grouped[col].std(ddof=0) / unit
+        out[(col, "reached")] = reached = grouped[col].count()
         # A horizon some seed did not reach before diverging has no mean.
-        out[(col, "mean")] = out[(col, "mean")].where(grouped[col].count() == grouped.size())
-        out[(col, "reached")] = grouped[col].count()
+        out[(col, "mean")] = out[(col, "mean")].where(reached == grouped.size())
     out[("diverged_at", "min")] = grouped["diverged_at"].min()
     for col in ("train_seconds", "rollout_seconds_per_step", "solver_seconds_per_step"):
         out[(col, "mean")] = grouped[col].mean()

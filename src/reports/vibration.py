@@ -31,12 +31,15 @@ def write_vibration(df: pd.DataFrame, out: Path, active: float, bands: int) -> l
     written = []
     tables = df[df["study"].isna() & (df["quantity"] == DISPLACEMENT) & (df["label"] != REFERENCE)]
     for (scene, scale), runs in tables.groupby(["scene", "scale"]):
-        rows = [{"label": r["label"], "diverged_at": r["diverged_at"], **run_errors(r["run_dir"], active, bands)}
-                for _, r in runs.iterrows()]
-        frame = pd.DataFrame(rows)
+        # A diverged rollout's spectrum means nothing: only the seeds that stayed finite are read and averaged.
+        rows = [
+            {"label": r["label"], "diverged_at": r["diverged_at"],
+             **(run_errors(r["run_dir"], active, bands) if pd.isna(r["diverged_at"]) else {})}
+            for _, r in runs.iterrows()
+        ]
+        frame = pd.DataFrame(rows).reindex(columns=["label", "diverged_at", *vibration_keys(bands)])
         grouped = frame.groupby("label")
         order = [r for r in ROWS if r in grouped.groups]
-        # A diverged rollout has no spectrum: the mean is over the seeds that stayed finite.
         summary = frame[frame["diverged_at"].isna()].groupby("label")[vibration_keys(bands)].mean().reindex(order)
         summary["diverged_at"] = grouped["diverged_at"].min()
         summary["seeds"] = grouped.size()
