@@ -120,8 +120,10 @@ def swept_overrides(task: list[str], params: dict | None) -> list[str]:
 
 
 def swept_dirname(task: list[str], params: dict | None) -> str:
-    """A study job's folder name: its swept values only (conf/sweeps/layout/study.yaml)."""
-    return ",".join(swept_overrides(task, params)).replace("/", "_") or "default"
+    """A study setting's folder name: its swept values but the seed, which names a folder
+    of its own inside it (conf/sweeps/layout/study.yaml)."""
+    values = [o for o in swept_overrides(task, params) if o.split("=", 1)[0].lstrip("+~") != "seed"]
+    return ",".join(values).replace("/", "_") or "default"
 
 
 OmegaConf.register_new_resolver("swept", swept_dirname, replace=True)

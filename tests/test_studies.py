@@ -77,12 +77,13 @@ def test_each_study_runs_and_aggregates_into_a_table_and_a_plot(studies, study):
     assert base.with_suffix(".png").read_bytes().startswith(PNG)
     text = base.with_suffix(".md").read_text()
     assert f"python -m src.run sweeps={study} data={scene} scale=tiny" in text and "- machine:" in text
-    runs = list((root / "runs" / "sweeps" / study / scene / "tiny").glob("*/metrics.json"))
+    runs = list((root / "runs" / "sweeps" / study / scene / "tiny").glob("*/seed*/metrics.json"))
     assert len(runs) == settings
-    for path in runs:  # folders are named by the swept values alone
+    for path in runs:  # a setting's folder is named by its swept values alone, with one folder per seed
         metrics = json.loads(path.read_text())
-        assert metrics["sweep"]["name"] == study
-        assert path.parent.name == ",".join(f"{k}={v}" for k, v in sorted(metrics["sweep"]["values"].items()))
+        assert metrics["sweep"]["name"] == study and path.parent.name == f"seed{metrics['seed']}"
+        values = sorted(metrics["sweep"]["values"].items())
+        assert path.parent.parent.name == ",".join(f"{k}={v}" for k, v in values if k != "seed")
 
 
 def test_sine_study_scores_the_unseen_sine_loads(studies):
@@ -123,7 +124,7 @@ def test_a_command_line_value_wins_over_the_sweeps_own(studies, tmp_path):
     run("-m", "src.run", "sweeps=window_length", "train.piers.window=7", "scale=tiny",
         f"paths.results_dir={tmp_path}", f"paths.data_dir={data}")
     runs = list((tmp_path / "runs" / "sweeps" / "window_length").rglob("metrics.json"))
-    assert [p.parent.name for p in runs] == ["train.piers.window=7"]
+    assert [p.parent.parent.name for p in runs] == ["train.piers.window=7"]
 
 
 def test_unknown_eval_split_is_refused_naming_the_key(studies, tmp_path):

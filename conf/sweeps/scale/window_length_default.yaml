@@ -4,3 +4,4 @@ hydra:
   sweeper:
     params:
       train.piers.window: 10,25,50,100
+      seed: 0,1,2                # three seeds, as the tables (one at the tiny scale)

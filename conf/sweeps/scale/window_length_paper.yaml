@@ -4,3 +4,4 @@ hydra:
   sweeper:
     params:
       train.piers.window: 100,250,500,1000,1500
+      seed: 0,1,2                # three seeds, as the tables (one at the tiny scale)
