@@ -66,12 +66,29 @@ def signature(cfg: DictConfig, dm: TrajectoryDataModule) -> dict[str, Any]:
     }
 
 
-def config_hash(cfg: DictConfig, ignore: tuple[str, ...] = ()) -> str:
-    """Hash of everything in a run's config that can change its results."""
-    resolved = OmegaConf.to_container(cfg, resolve=True)
-    for key in (*_NOT_RESULTS, *ignore):
-        resolved.pop(key, None)
-    return hashlib.sha256(json.dumps(resolved, sort_keys=True, default=str).encode()).hexdigest()[:16]
+def config_hash(cfg: DictConfig | dict[str, Any], ignore: tuple[str, ...] = ()) -> str:
+    """Hash of everything in a run's config that can change its results, from the config
+    or its resolved form as ``metrics.json`` stores it. Values under one of ``paths``'
+    folders (the trainer's, the logger's and the checkpoints') count by their place
+    inside it, so a run folder moved elsewhere (a results folder copied to another
+    clone, a study's folders rearranged) is still the same run."""
+    resolved = cfg if isinstance(cfg, dict) else OmegaConf.to_container(cfg, resolve=True)
+    # Longest first: the run's own folder lies inside the results folder, which lies inside the root.
+    folders = sorted(((str(v), k) for k, v in resolved.get("paths", {}).items() if v), key=lambda f: -len(f[0]))
+
+    def located(value: Any) -> Any:
+        if isinstance(value, dict):
+            return {k: located(v) for k, v in value.items()}
+        if isinstance(value, list):
+            return [located(v) for v in value]
+        if isinstance(value, str):
+            for folder, name in folders:
+                if value == folder or value.startswith(folder.rstrip("/") + "/"):
+                    return f"<{name}>" + value[len(folder.rstrip("/")) :]
+        return value
+
+    kept = {k: located(v) for k, v in resolved.items() if k not in (*_NOT_RESULTS, *ignore)}
+    return hashlib.sha256(json.dumps(kept, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
 # Keys that say where or how fast a run goes, not what it computes.
@@ -97,10 +114,13 @@ def finished(out: Path, cfg: DictConfig, full_hash: str) -> dict[str, Any] | Non
     if not path.exists() or cfg.overwrite:
         return None
     previous = json.loads(path.read_text())
-    if previous.get("config_hash") == full_hash:
+    # From the stored config, not its stored hash: runs written before the hash ignored
+    # the folders' location still count as the same config.
+    stored = config_hash(previous["config"]) if "config" in previous else previous.get("config_hash")
+    if stored == full_hash:
         return previous
     raise ConfigError(
-        f"{out} holds a finished run of another config (config_hash {previous.get('config_hash')} != {full_hash}); "
+        f"{out} holds a finished run of another config (config_hash {stored} != {full_hash}); "
         "choose another folder (hydra.run.dir=...) or pass overwrite=true"
     )
 

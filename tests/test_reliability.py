@@ -78,6 +78,16 @@ def test_finished_run_is_not_repeated_and_another_config_is_not_overwritten(tmp_
     assert redone["config"]["train"]["lr_start"] == 3e-3
 
 
+def test_a_finished_run_moved_to_another_folder_is_still_the_same_run(tmp_path, data_dir):
+    # The trainer's, logger's and checkpoints' folders lie inside the run's: moving the run
+    # (another clone, rearranged study folders) changes them but not what the run computed.
+    first = train_and_evaluate(tiny(tmp_path / "here", data_dir))
+    (tmp_path / "here").rename(tmp_path / "there")
+    again = train_and_evaluate(tiny(tmp_path / "there", data_dir))
+    assert again["date"] == first["date"] and again["config_hash"] == first["config_hash"]
+    assert first["config"]["trainer"]["default_root_dir"] == str(tmp_path / "here")
+
+
 def test_interrupted_multirun_reruns_only_unfinished_jobs(tmp_path, data_dir):
     cmd = [PY, "-m", "src.run", "experiment=table2", "scale=tiny", f"paths.data_dir={data_dir}",
            f"paths.results_dir={tmp_path}", "train.max_steps=2"]
