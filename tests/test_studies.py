@@ -13,6 +13,8 @@ import pytest
 from hydra.types import RunMode
 
 from src.provenance import ROOT
+from src.reports.studies import format_study, summarise_study
+from src.reports.tables import REFERENCE
 from tests.conftest import compose_config
 
 SWEEPS = sorted(p.stem for p in (ROOT / "conf" / "sweeps").glob("*.yaml"))
@@ -72,8 +74,8 @@ def test_each_study_runs_and_aggregates_into_a_table_and_a_plot(studies, study):
     base = root / "out" / "studies" / study / f"{scene}_tiny"
     table = pd.read_csv(base.with_suffix(".csv"), index_col=0)
     assert len(table) == settings + 1  # and the zero-acceleration reference
-    assert table.index[-1] == "Zero acceleration" and table["one_step_rmse"].notna().all()
-    assert (table["seeds"].dropna() == 1).all()
+    assert table.index[-1] == "Zero acceleration" and table["one_step_rmse_mean"].notna().all()
+    assert (table["seeds_n"] == 1).all()
     assert base.with_suffix(".png").read_bytes().startswith(PNG)
     text = base.with_suffix(".md").read_text()
     assert f"python -m src.run sweeps={study} data={scene} scale=tiny" in text and "- machine:" in text
@@ -84,6 +86,27 @@ def test_each_study_runs_and_aggregates_into_a_table_and_a_plot(studies, study):
         assert metrics["sweep"]["name"] == study and path.parent.name == f"seed{metrics['seed']}"
         values = sorted(metrics["sweep"]["values"].items())
         assert path.parent.parent.name == ",".join(f"{k}={v}" for k, v in values if k != "seed")
+
+
+def test_a_study_gives_mean_and_spread_over_seeds_and_how_many_diverged():
+    def run(value, seed, rmse_100, diverged_at, label="Piers"):
+        return {"label": label, "seed": seed, "settings": {"train.piers.window": value, "seed": seed},
+                "sweep_x": "train.piers.window", "sweep_label": "window", "one_step_rmse": 1e-4 * (seed + 1),
+                100: rmse_100, "diverged_at": diverged_at, "train_seconds": 10.0 * (seed + 1),
+                "rollout_seconds_per_step": 1e-3, "solver_seconds_per_step": 2e-3}
+
+    runs = pd.DataFrame(
+        [run("25", s, 1e-2 * (s + 1), None) for s in range(3)]  # listed before 10: sorted by value
+        + [run("10", 0, 3e-2, None), run("10", 1, None, 70), run("10", 2, None, 60)]
+        + [run("10", s, 5e-2, None, label=REFERENCE) for s in range(3)]
+    )
+    table = summarise_study(runs)
+    assert list(table.index) == ["10", "25", REFERENCE] and table.index.name == "window"
+    assert table.loc["25", ("seeds", "n")] == 3 and table.loc[REFERENCE, ("seeds", "n")] == 1
+    shown = format_study(table, [100])
+    assert shown.loc["10", "100-step"] == "diverged at step 60 (2 of 3 seeds)"
+    assert shown.loc["25", "100-step"] == "2.000e-02 ± 8.2e-03" and shown.loc["25", "train (s)"] == "20"
+    assert shown.loc[REFERENCE, "100-step"] == "5.000e-02" and shown.loc[REFERENCE, "seeds"] == "-"
 
 
 def test_sine_study_scores_the_unseen_sine_loads(studies):

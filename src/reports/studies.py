@@ -8,13 +8,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from src.atomic import write_text
 from src.reports.index import provenance_notes
 from src.reports.plotting import plt, save_png
-from src.reports.tables import DISPLACEMENT, REFERENCE, ROWS, horizon_columns
+from src.reports.tables import DISPLACEMENT, REFERENCE, ROWS, diverged_cell, flat_columns, horizon_columns, seed_summary
 
 SHOWN_HORIZONS = 3  # horizons drawn against the swept value: the first, middle and last
 
@@ -36,36 +35,27 @@ def setting(row: pd.Series) -> str:
 
 
 def summarise_study(runs: pd.DataFrame) -> pd.DataFrame:
-    """One row per setting (mean over seeds; a horizon some seed diverged before is
-    empty), then the reference row."""
-    horizons = horizon_columns(runs)
+    """One row per setting (``seed_summary``: mean and spread over seeds, no mean at a
+    horizon some seed diverged before), then the reference row."""
     models = runs[runs["label"] != REFERENCE].assign(setting=lambda d: d.apply(setting, axis=1))
-    grouped = models.groupby("setting", sort=False)
-    table = grouped[["one_step_rmse", *horizons]].mean()
-    for h in horizons:
-        table[h] = table[h].where(grouped[h].count() == grouped.size())
-    table["diverged_at"] = grouped["diverged_at"].min()
-    table["train_seconds"] = grouped["train_seconds"].mean()
-    table["rollout_seconds_per_step"] = grouped["rollout_seconds_per_step"].mean()
-    table["seeds"] = grouped.size()
+    order = list(dict.fromkeys(models["setting"]))
     x = swept_key(runs.iloc[0])
-    numeric = pd.to_numeric(pd.Series(table.index), errors="coerce")
+    numeric = pd.to_numeric(pd.Series(order), errors="coerce")
     if x and numeric.notna().all():
-        table = table.iloc[numeric.argsort().to_numpy()]
+        order = [order[i] for i in numeric.argsort()]
     elif not x:  # one row per model: the tables' order
         rank = {label: i for i, label in enumerate(ROWS)}
-        table = table.iloc[np.argsort([rank.get(s.split(",")[0], len(rank)) for s in table.index], kind="stable")]
-    reference = runs[runs["label"] == REFERENCE].iloc[:1]
-    if not reference.empty:
-        ref = reference[["one_step_rmse", *horizons]].set_axis([REFERENCE])
-        table = pd.concat([table, ref])
+        order = sorted(order, key=lambda s: rank.get(s.split(",")[0], len(rank)))
+    # Every run scores the reference on the same windows: one copy of it.
+    reference = runs[runs["label"] == REFERENCE].iloc[:1].assign(setting=REFERENCE)
+    table = seed_summary(pd.concat([models, reference]), "setting", order + [REFERENCE] * (not reference.empty))
     table.index.name = runs["sweep_label"].iloc[0] or "setting"
     return table
 
 
 def plot_study(table: pd.DataFrame, horizons: list[int], x: str | None, title: str, path: Path) -> Path:
-    """Rollout RMSE against the horizon for every setting; with a numeric swept value,
-    also RMSE against that value at a few horizons."""
+    """Rollout RMSE (mean over seeds) against the horizon for every setting; with a
+    numeric swept value, also RMSE against that value at a few horizons."""
     settings = table.drop(index=REFERENCE, errors="ignore")
     numeric = pd.to_numeric(pd.Series(settings.index), errors="coerce")
     against_x = bool(x) and numeric.notna().all() and len(settings) > 1
@@ -73,19 +63,38 @@ def plot_study(table: pd.DataFrame, horizons: list[int], x: str | None, title: s
     ax = axes[0, 0]
     for name, row in table.iterrows():
         style = {"color": "k", "linestyle": "--"} if name == REFERENCE else {"marker": "o"}
-        diverged = row.get("diverged_at")
+        diverged = row[("diverged_at", "min")]
         label = str(name) + (f" (diverged at step {int(diverged)})" if pd.notna(diverged) else "")
-        ax.plot(horizons, [row[h] for h in horizons], label=label, **style)
+        ax.plot(horizons, [row[(h, "mean")] for h in horizons], label=label, **style)
     ax.set(xlabel="rollout horizon N (steps)", ylabel="rollout RMSE, Eq. 13 (m)", yscale="log", title=title)
     ax.legend(title=table.index.name)
     if against_x:
         ax = axes[0, 1]
         picks = sorted({horizons[0], horizons[len(horizons) // 2], horizons[-1]})[:SHOWN_HORIZONS]
         for h in picks:
-            ax.plot(numeric, settings[h].to_numpy(), marker="o", label=f"N = {h}")
+            ax.plot(numeric, settings[(h, "mean")].to_numpy(), marker="o", label=f"N = {h}")
         ax.set(xlabel=table.index.name, ylabel="rollout RMSE (m)", yscale="log", title="error against the swept value")
         ax.legend()
     return save_png(fig, path)
+
+
+def format_study(table: pd.DataFrame, horizons: list[int]) -> pd.DataFrame:
+    """Display strings: "mean +- spread" over seeds, or where and in how many seeds the
+    rollouts diverged, and the run-time columns."""
+    shown = pd.DataFrame(index=table.index)
+    for col, name in [("one_step_rmse", "1-step"), *((h, f"{h}-step") for h in horizons)]:
+        cells = []
+        for label, row in table.iterrows():
+            mean, std, seeds = row[(col, "mean")], row[(col, "std")], row[("seeds", "n")]
+            spread = f" ± {std:.1e}" if seeds > 1 and label != REFERENCE else ""
+            cells.append(diverged_cell(row, col) if pd.isna(mean) else f"{mean:.3e}{spread}")
+        shown[name] = cells
+    model = table.index != REFERENCE
+    shown["train (s)"] = table[("train_seconds", "mean")].map(lambda v: f"{v:.0f}").where(model, "-")
+    ms = table[("rollout_seconds_per_step", "mean")].map(lambda v: f"{v * 1e3:.3f}")
+    shown["rollout (ms/step)"] = ms.where(model, "-")
+    shown["seeds"] = table[("seeds", "n")].map(str).where(model, "-")
+    return shown
 
 
 def write_studies(df: pd.DataFrame, incomplete: list[str], out: Path) -> list[Path]:
@@ -95,27 +104,18 @@ def write_studies(df: pd.DataFrame, incomplete: list[str], out: Path) -> list[Pa
         base = out / "studies" / str(study) / f"{scene}_{scale}"
         horizons = horizon_columns(runs)
         table = summarise_study(runs)
-        write_text(base.with_suffix(".csv"), table.to_csv())
+        write_text(base.with_suffix(".csv"), flat_columns(table).to_csv())
         models = runs[runs["label"] != REFERENCE]
         split = models["split"].iloc[0]
-        shown = table.copy()
-        for col in ["one_step_rmse", *horizons]:
-            shown[col] = shown[col].map(lambda v: "diverged" if pd.isna(v) else f"{v:.3e}")
-        shown = shown.rename(columns={"one_step_rmse": "1-step", **{h: f"{h}-step" for h in horizons}})
-        shown["train_seconds"] = shown["train_seconds"].map(lambda v: "-" if pd.isna(v) else f"{v:.0f}")
-        shown["rollout_seconds_per_step"] = shown["rollout_seconds_per_step"].map(
-            lambda v: "-" if pd.isna(v) else f"{v * 1e3:.3f}"
-        )
-        shown = shown.rename(columns={"train_seconds": "train (s)", "rollout_seconds_per_step": "rollout (ms/step)"})
-        shown["seeds"] = shown["seeds"].map(lambda v: "-" if pd.isna(v) else str(int(v)))
-        shown = shown.drop(columns=["diverged_at"]).fillna("-")
+        shown = format_study(table, horizons)
         title = f"{study}: {scene}, {split} split"
         png = plot_study(table, horizons, swept_key(runs.iloc[0]), title, base.with_suffix(".png"))
         lines = [
             f"# Study `{study}`: {scene}, {scale} scale, rollouts on the `{split}` split",
             "",
-            "RMSE of displacements (Eq. 13, m), mean over seeds; `diverged` where some seed's rollout left "
-            f"the divergence bound before that horizon. {REFERENCE}: a(n) = 0 on the same windows.",
+            "RMSE of displacements (Eq. 13, m), mean ± spread (standard deviation) over seeds; where some seed's "
+            "rollout left the divergence bound before a horizon, the earliest such step and how many of the seeds "
+            f"did. {REFERENCE}: a(n) = 0 on the same windows.",
             "",
             shown.to_markdown(disable_numparse=True),
             "",

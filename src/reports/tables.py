@@ -97,15 +97,14 @@ def horizon_columns(df: pd.DataFrame) -> list[int]:
     return sorted(c for c in df.columns if isinstance(c, int) and df[c].notna().any())
 
 
-def summarise(df: pd.DataFrame) -> pd.DataFrame:
-    """Mean and spread over seeds per model, in the table's units."""
-    unit = df["unit"].iloc[0]
-    errors = ["one_step_rmse", *horizon_columns(df)]
-    reference = df[df["label"] == REFERENCE].drop_duplicates("seed")
-    df = pd.concat([df[df["label"] != REFERENCE], reference])
-    grouped = df.groupby("label")
-    out = pd.DataFrame(index=[r for r in [*ROWS, REFERENCE] if r in grouped.groups])
-    for col in errors:
+def seed_summary(df: pd.DataFrame, by: str, order: list[str], unit: float = 1.0) -> pd.DataFrame:
+    """One row per value of ``df[by]`` (a model, a study's setting), in ``order``: each
+    error's mean and spread over the seeds (in ``unit``) and how many seeds reached it
+    (no mean where some seed diverged before), the earliest divergence, the mean run
+    times and the number of seeds; columns ``(quantity, statistic)``."""
+    grouped = df.groupby(by, sort=False)
+    out = pd.DataFrame(index=order)
+    for col in ["one_step_rmse", *horizon_columns(df)]:
         out[(col, "mean")] = grouped[col].mean() / unit
         out[(col, "std")] = grouped[col].std(ddof=0) / unit
         out[(col, "reached")] = reached = grouped[col].count()
@@ -119,6 +118,30 @@ def summarise(df: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
+def summarise(df: pd.DataFrame) -> pd.DataFrame:
+    """Mean and spread over seeds per model, in the table's units (``seed_summary``)."""
+    reference = df[df["label"] == REFERENCE].drop_duplicates("seed")
+    df = pd.concat([df[df["label"] != REFERENCE], reference])
+    order = [r for r in [*ROWS, REFERENCE] if r in set(df["label"])]
+    return seed_summary(df, "label", order, df["unit"].iloc[0])
+
+
+def diverged_cell(row: pd.Series, col: Any) -> str:
+    """A ``seed_summary`` cell without a mean: the earliest divergence and, where some
+    seeds did reach ``col``, how many of them did not."""
+    step, seeds, reached = row[("diverged_at", "min")], int(row[("seeds", "n")]), int(row[(col, "reached")])
+    # Which share of the seeds diverged says whether a model or one seed's rounding fails.
+    share = f" ({seeds - reached} of {seeds} seeds)" if reached else ""
+    return f"diverged at step {int(step)}{share}" if pd.notna(step) else "-"
+
+
+def flat_columns(summary: pd.DataFrame) -> pd.DataFrame:
+    """``seed_summary``'s two-level columns as ``<quantity>_<statistic>``, for CSV."""
+    flat = summary.copy()
+    flat.columns = [f"{a}_{b}" for a, b in flat.columns]
+    return flat
+
+
 def format_table(summary: pd.DataFrame, horizons: list[int]) -> pd.DataFrame:
     """Display strings: "mean +- std (decrease %)" and the run-time columns."""
     piers = summary.loc["Piers"] if "Piers" in summary.index else None
@@ -128,10 +151,7 @@ def format_table(summary: pd.DataFrame, horizons: list[int]) -> pd.DataFrame:
         for label, row in summary.iterrows():
             mean, std = row[(col, "mean")], row[(col, "std")]
             if pd.isna(mean):
-                step, seeds, reached = row[("diverged_at", "min")], int(row[("seeds", "n")]), int(row[(col, "reached")])
-                # Which share of the seeds diverged says whether a model or one seed's rounding fails.
-                share = f" ({seeds - reached} of {seeds} seeds)" if reached else ""
-                cells.append(f"diverged at step {int(step)}{share}" if pd.notna(step) else "-")
+                cells.append(diverged_cell(row, col))
                 continue
             # The reference integrator does not depend on the seed: no spread to show.
             text = f"{mean:.2f}" + (f" ± {std:.2f}" if row[("seeds", "n")] > 1 and label != REFERENCE else "")
@@ -200,9 +220,7 @@ def _write_quantity(runs: pd.DataFrame, base: Path, with_times: bool) -> pd.Data
     table = format_table(summary, horizon_columns(runs))
     if not with_times:
         table = table.drop(columns=["train (s)", "rollout (ms/step)", "solver (ms/step)"])
-    flat = summary.copy()
-    flat.columns = [f"{a}_{b}" for a, b in flat.columns]
-    write_text(base.with_suffix(".csv"), flat.to_csv(index_label="model"))
+    write_text(base.with_suffix(".csv"), flat_columns(summary).to_csv(index_label="model"))
     write_text(base.with_suffix(".tex"), table.to_latex(escape=True))
     return table
 
