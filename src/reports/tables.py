@@ -102,7 +102,7 @@ def seed_summary(df: pd.DataFrame, by: str, order: list[str], unit: float = 1.0)
     error's mean and spread over the seeds (in ``unit``) and how many seeds reached it
     (no mean where some seed diverged before), the earliest divergence, the mean run
     times and the number of seeds; columns ``(quantity, statistic)``."""
-    grouped = df.groupby(by, sort=False)
+    grouped = df.groupby(by)  # sorted: the sums' order, and so every digit, of the tables before
     out = pd.DataFrame(index=order)
     for col in ["one_step_rmse", *horizon_columns(df)]:
         out[(col, "mean")] = grouped[col].mean() / unit
