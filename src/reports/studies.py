@@ -64,7 +64,7 @@ def plot_study(table: pd.DataFrame, horizons: list[int], x: str | None, title: s
     for name, row in table.iterrows():
         style = {"color": "k", "linestyle": "--"} if name == REFERENCE else {"marker": "o"}
         diverged = row[("diverged_at", "min")]
-        label = str(name) + (f" (diverged at step {int(diverged)})" if pd.notna(diverged) else "")
+        label = str(name) + (f" (first divergence: step {int(diverged)})" if pd.notna(diverged) else "")
         ax.plot(horizons, [row[(h, "mean")] for h in horizons], label=label, **style)
     ax.set(xlabel="rollout horizon N (steps)", ylabel="rollout RMSE, Eq. 13 (m)", yscale="log", title=title)
     ax.legend(title=table.index.name)
