@@ -18,9 +18,9 @@ run: $(STAMP)
 	$(PY) -m src.run experiment=table2
 	$(PY) -m src.report
 
-# Everything in results/ at the default scale: Tables 2, 3, 5 and 6 (three seeds each), the
-# studies, the stability and error-against-run-time reports, then the tables, figures and
-# index (about 4 hours on 2 cores).
+# Everything in results/ at the default scale: Tables 2, 3, 5 and 6 and the studies (three
+# seeds each), the stability and error-against-run-time reports, then the tables, figures
+# and index (about 5 hours on 2 cores).
 results: $(STAMP)
 	for e in table2 table3 table5 table6; do $(PY) -m src.run sweeps=seeds experiment=$$e || exit 1; done
 	for s in window_length message_passing global_attributes sine_generalization; do \
