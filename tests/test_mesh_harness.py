@@ -175,3 +175,48 @@ def test_training_in_window_groups_equals_one_batch(mesh_runs, monkeypatch, labe
         assert (ours is None) == (reference is None)
         if ours is not None:
             torch.testing.assert_close(ours, reference, rtol=1e-4, atol=1e-7)
+
+
+class _Loss(torch.nn.Module):
+    """A module's training loss as a forward, as Lightning's DDP wrapper calls it."""
+
+    def __init__(self, module) -> None:
+        super().__init__()
+        self.module = module
+
+    def forward(self, batch):
+        return self.module.window_loss(batch, train=True)["loss"]
+
+
+def test_training_in_window_groups_hands_every_gradient_to_ddp(mesh_runs, monkeypatch, tmp_path):
+    """Under DDP the groups' gradients, taken inside the forward, still reach the reducer:
+    two iterations (the second fails if the first left a gradient unreduced) give the
+    whole batch's gradients without DDP."""
+    import torch.distributed as dist
+    from torch.nn.parallel import DistributedDataParallel
+
+    from src.models import groups
+
+    _, runs = mesh_runs
+    dm, module = untrained(runs["plate", "Piers"][0])
+    module.train()
+    batch = next(iter(torch.utils.data.DataLoader(WindowDataset(dm.trajectories("test"), 3, 5), batch_size=3)))
+    torch.manual_seed(1)
+    module.zero_grad()
+    module.window_loss(batch, train=True)["loss"].backward()
+    whole = [None if p.grad is None else p.grad.clone() for p in module.parameters()]
+    monkeypatch.setattr(groups, "REUSED_BLOCK_BYTES", 1)
+    assert groups.graphs_per_block(module, 3) == 1
+    dist.init_process_group("gloo", init_method=f"file://{tmp_path / 'rendezvous'}", rank=0, world_size=1)
+    try:
+        wrapped = DistributedDataParallel(_Loss(module))
+        for _ in range(2):
+            torch.manual_seed(1)
+            module.zero_grad()
+            wrapped(batch).backward()
+    finally:
+        dist.destroy_process_group()
+    for ours, reference in zip((p.grad for p in module.parameters()), whole):
+        assert (ours is None) == (reference is None)
+        if ours is not None:
+            torch.testing.assert_close(ours, reference, rtol=1e-4, atol=1e-7)
