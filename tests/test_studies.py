@@ -23,6 +23,7 @@ STUDIES = {  # study -> (scene, number of settings at the tiny scale)
     "message_passing": ("plate", 2),
     "global_attributes": ("elastic_beam", 2),
     "sine_generalization": ("elastic_beam", 4),  # Baseline I with a Piers ablation is skipped
+    "training_budget": ("elastic_beam", 4),  # two models x two budgets
 }
 PNG = b"\x89PNG\r\n\x1a\n"
 
