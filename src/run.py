@@ -74,7 +74,8 @@ def config_hash(cfg: DictConfig | dict[str, Any], ignore: tuple[str, ...] = ()) 
     clone, a study's folders rearranged) is still the same run."""
     resolved = cfg if isinstance(cfg, dict) else OmegaConf.to_container(cfg, resolve=True)
     # Longest first: the run's own folder lies inside the results folder, which lies inside the root.
-    folders = sorted(((str(v), k) for k, v in resolved.get("paths", {}).items() if v), key=lambda f: -len(f[0]))
+    folders = [(str(v).rstrip("/"), k) for k, v in resolved.get("paths", {}).items() if str(v or "").rstrip("/")]
+    folders.sort(key=lambda f: -len(f[0]))
 
     def located(value: Any) -> Any:
         if isinstance(value, dict):
@@ -83,8 +84,8 @@ def config_hash(cfg: DictConfig | dict[str, Any], ignore: tuple[str, ...] = ()) 
             return [located(v) for v in value]
         if isinstance(value, str):
             for folder, name in folders:
-                if value == folder or value.startswith(folder.rstrip("/") + "/"):
-                    return f"<{name}>" + value[len(folder.rstrip("/")) :]
+                if value == folder or value.startswith(folder + "/"):
+                    return f"<{name}>" + value[len(folder) :]
         return value
 
     kept = {k: located(v) for k, v in resolved.items() if k not in (*_NOT_RESULTS, *ignore)}
@@ -142,7 +143,7 @@ def swept_overrides(task: list[str], params: dict | None) -> list[str]:
 def swept_dirname(task: list[str], params: dict | None) -> str:
     """A study setting's folder name: its swept values but the seed, which names a folder
     of its own inside it (conf/sweeps/layout/study.yaml)."""
-    values = [o for o in swept_overrides(task, params) if o.split("=", 1)[0].lstrip("+~") != "seed"]
+    values = swept_overrides(task, {k: v for k, v in (params or {}).items() if k != "seed"})
     return ",".join(values).replace("/", "_") or "default"
 
 

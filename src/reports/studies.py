@@ -13,7 +13,17 @@ import pandas as pd
 from src.atomic import write_text
 from src.reports.index import provenance_notes
 from src.reports.plotting import plt, save_png
-from src.reports.tables import DISPLACEMENT, REFERENCE, ROWS, diverged_cell, flat_columns, horizon_columns, seed_summary
+from src.reports.tables import (
+    DISPLACEMENT,
+    REFERENCE,
+    ROWS,
+    error_cells,
+    flat_columns,
+    horizon_columns,
+    run_time,
+    seed_summary,
+    spread,
+)
 
 SHOWN_HORIZONS = 3  # horizons drawn against the swept value: the first, middle and last
 
@@ -81,19 +91,13 @@ def plot_study(table: pd.DataFrame, horizons: list[int], x: str | None, title: s
 def format_study(table: pd.DataFrame, horizons: list[int]) -> pd.DataFrame:
     """Display strings: "mean +- spread" over seeds, or where and in how many seeds the
     rollouts diverged, and the run-time columns."""
-    shown = pd.DataFrame(index=table.index)
-    for col, name in [("one_step_rmse", "1-step"), *((h, f"{h}-step") for h in horizons)]:
-        cells = []
-        for label, row in table.iterrows():
-            mean, std, seeds = row[(col, "mean")], row[(col, "std")], row[("seeds", "n")]
-            spread = f" ± {std:.1e}" if seeds > 1 and label != REFERENCE else ""
-            cells.append(diverged_cell(row, col) if pd.isna(mean) else f"{mean:.3e}{spread}")
-        shown[name] = cells
-    model = table.index != REFERENCE
-    shown["train (s)"] = table[("train_seconds", "mean")].map(lambda v: f"{v:.0f}").where(model, "-")
-    ms = table[("rollout_seconds_per_step", "mean")].map(lambda v: f"{v * 1e3:.3f}")
-    shown["rollout (ms/step)"] = ms.where(model, "-")
-    shown["seeds"] = table[("seeds", "n")].map(str).where(model, "-")
+    def cell(label: str, row: pd.Series, col) -> str:
+        return f"{row[(col, 'mean')]:.3e}" + spread(label, row, col, ".1e")
+
+    shown = error_cells(table, horizons, cell)
+    shown["train (s)"] = run_time(table, "train_seconds", lambda v: f"{v:.0f}")
+    shown["rollout (ms/step)"] = run_time(table, "rollout_seconds_per_step", lambda v: f"{v * 1e3:.3f}")
+    shown["seeds"] = table[("seeds", "n")].map(str).where(table.index != REFERENCE, "-")
     return shown
 
 

@@ -10,6 +10,7 @@ step. Written as Markdown, CSV and LaTeX to results/<scene>/<table>[_<scale>].*.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -142,31 +143,44 @@ def flat_columns(summary: pd.DataFrame) -> pd.DataFrame:
     return flat
 
 
+def error_cells(summary: pd.DataFrame, horizons: list[int], text: Callable[[str, pd.Series, Any], str]) -> pd.DataFrame:
+    """The "1-step" and "<h>-step" columns of a ``seed_summary``: ``text(label, row, col)``
+    where the column has a mean, else ``diverged_cell``."""
+    table = pd.DataFrame(index=summary.index)
+    for col, name in [("one_step_rmse", "1-step"), *((h, f"{h}-step") for h in horizons)]:
+        table[name] = [
+            diverged_cell(row, col) if pd.isna(row[(col, "mean")]) else text(label, row, col)
+            for label, row in summary.iterrows()
+        ]
+    return table
+
+
+def spread(label: str, row: pd.Series, col: Any, fmt: str) -> str:
+    """" +- std" over the seeds, where there are several; the reference integrator does
+    not depend on the seed, so it has none to show."""
+    return f" ± {row[(col, 'std')]:{fmt}}" if row[("seeds", "n")] > 1 and label != REFERENCE else ""
+
+
+def run_time(summary: pd.DataFrame, col: str, fmt: Callable[[float], str]) -> pd.Series:
+    """A ``seed_summary`` run-time column as text, "-" for the reference and where unknown."""
+    return summary[(col, "mean")].map(lambda v: "-" if pd.isna(v) else fmt(v)).where(summary.index != REFERENCE, "-")
+
+
 def format_table(summary: pd.DataFrame, horizons: list[int]) -> pd.DataFrame:
     """Display strings: "mean +- std (decrease %)" and the run-time columns."""
     piers = summary.loc["Piers"] if "Piers" in summary.index else None
-    table = pd.DataFrame(index=summary.index)
-    for col, name in [("one_step_rmse", "1-step"), *((h, f"{h}-step") for h in horizons)]:
-        cells = []
-        for label, row in summary.iterrows():
-            mean, std = row[(col, "mean")], row[(col, "std")]
-            if pd.isna(mean):
-                cells.append(diverged_cell(row, col))
-                continue
-            # The reference integrator does not depend on the seed: no spread to show.
-            text = f"{mean:.2f}" + (f" ± {std:.2f}" if row[("seeds", "n")] > 1 and label != REFERENCE else "")
-            if piers is not None and label not in ("Piers", REFERENCE) and pd.notna(piers[(col, "mean")]):
-                text += f" ({(mean - piers[(col, 'mean')]) / mean * 100:.2f}%)"
-            cells.append(text)
-        table[name] = cells
-    def times(col: str, fmt) -> pd.Series:
-        return summary[(col, "mean")].map(lambda v: "-" if pd.isna(v) else fmt(v)).where(
-            summary.index != REFERENCE, "-"
-        )
 
-    table["train (s)"] = times("train_seconds", lambda v: f"{v:.0f}")
-    table["rollout (ms/step)"] = times("rollout_seconds_per_step", lambda v: f"{v * 1e3:.3f}")
-    table["solver (ms/step)"] = times("solver_seconds_per_step", lambda v: f"{v * 1e3:.3f}")
+    def cell(label: str, row: pd.Series, col: Any) -> str:
+        mean = row[(col, "mean")]
+        text = f"{mean:.2f}" + spread(label, row, col, ".2f")
+        if piers is not None and label not in ("Piers", REFERENCE) and pd.notna(piers[(col, "mean")]):
+            text += f" ({(mean - piers[(col, 'mean')]) / mean * 100:.2f}%)"
+        return text
+
+    table = error_cells(summary, horizons, cell)
+    table["train (s)"] = run_time(summary, "train_seconds", lambda v: f"{v:.0f}")
+    table["rollout (ms/step)"] = run_time(summary, "rollout_seconds_per_step", lambda v: f"{v * 1e3:.3f}")
+    table["solver (ms/step)"] = run_time(summary, "solver_seconds_per_step", lambda v: f"{v * 1e3:.3f}")
     table["seeds"] = summary[("seeds", "n")].astype(int)
     table.index.name = "Model"
     return table

@@ -40,10 +40,11 @@ def write_vibration(df: pd.DataFrame, out: Path, active: float, bands: int) -> l
         frame = pd.DataFrame(rows).reindex(columns=["label", "diverged_at", *vibration_keys(bands)])
         grouped = frame.groupby("label")
         order = [r for r in ROWS if r in grouped.groups]
-        summary = frame[frame["diverged_at"].isna()].groupby("label")[vibration_keys(bands)].mean().reindex(order)
+        finite = frame["diverged_at"].isna()
+        summary = frame[finite].groupby("label")[vibration_keys(bands)].mean().reindex(order)
         summary["diverged_at"] = grouped["diverged_at"].min()
         summary["seeds"] = grouped.size()
-        summary["finite"] = frame["diverged_at"].isna().groupby(frame["label"]).sum()
+        summary["finite"] = finite.groupby(frame["label"]).sum()
         base = out / str(scene) / ("vibration" if scale == "default" else f"vibration_{scale}")
         write_text(base.with_suffix(".csv"), summary.to_csv(index_label="model"))
         shown = pd.DataFrame(index=summary.index)
