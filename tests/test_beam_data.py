@@ -218,9 +218,9 @@ def test_failed_generation_leaves_no_file_and_keeps_the_earlier_one(tiny_beam, m
         fail_after_first.calls += 1
         return real(*args, **kwargs)
 
-    real = beam_scene.simulate
+    real = beam_scene.response
     fail_after_first.calls = 0
-    monkeypatch.setattr(beam_scene, "simulate", fail_after_first)
+    monkeypatch.setattr(beam_scene, "response", fail_after_first)
     with pytest.raises(RuntimeError):
         ensure_split(cfg.data, "train", cfg.paths.data_dir, force=True)
     assert status.path.read_bytes() == before  # the complete earlier file is untouched

@@ -11,7 +11,8 @@ import pytest
 from src.errors import SolverError
 from src.physics.explicit import CentralDifference, energy_balance_error, simulate
 from src.physics.modal import stable_step
-from src.scenes.beam import energy_error, response, sample_loads, setup
+from src.scenes.beam import energy_error, sample_loads, setup
+from src.scenes.structure import response
 
 
 def run_white_noise(cfg, steps: int, count: int = 4):

@@ -13,8 +13,8 @@ from omegaconf import open_dict
 from src.errors import SolverError
 from src.physics.explicit import CentralDifference, energy_balance_error, simulate
 from src.physics.modal import stable_step
-from src.scenes.beam import response
 from src.scenes.plate import sample_loads, setup
+from src.scenes.structure import response
 from tests.conftest import compose_config
 
 

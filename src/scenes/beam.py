@@ -8,21 +8,19 @@ element's end forces on its sender and receiver node in the global frame.
 
 from __future__ import annotations
 
-import json
 import math
-from dataclasses import dataclass
 from typing import Any, Iterator
 
 import numpy as np
 from omegaconf import OmegaConf
 
-from src.checks import non_negative, one_of, positive, span
+from src.checks import one_of, positive, span
 from src.data.h5 import Schema, SplitPlan
 from src.errors import ConfigError
 from src.physics.beam import DOFS, BeamModel, ElementState
-from src.physics.explicit import CentralDifference, Record, energy_balance_error, relax_to_equilibrium, simulate
+from src.physics.explicit import energy_balance_error
 from src.physics.materials import make_material
-from src.physics.modal import choose_substep, natural_frequencies, rayleigh_coefficients, stable_step
+from src.scenes.structure import StructureSetup, cached_setup, response, structure_setup
 
 # Bump when the solver's output for an unchanged config changes: cached data is keyed on it.
 VERSION = 2
@@ -44,20 +42,6 @@ SCHEMA: Schema = {
     "load_scale": (("trajectory",), "float64"),
     "residual_plastic_strain": (("trajectory",), "float64"),  # largest |plastic strain| at the end
 }
-
-
-@dataclass
-class BeamSetup:
-    """A beam ready to integrate: model, stepper and the gravity equilibrium."""
-
-    model: BeamModel
-    stepper: CentralDifference
-    substeps: int
-    dt: float
-    gravity_force: np.ndarray  # (N, 3)
-    equilibrium: np.ndarray  # (1, N, 3)
-    equilibrium_state: ElementState  # B = 1
-    frequencies: np.ndarray  # rad/s, ascending, at the stress-free reference
 
 
 def build_model(data: Any) -> BeamModel:
@@ -84,69 +68,13 @@ def build_model(data: Any) -> BeamModel:
     )
 
 
-def setup(data: Any) -> BeamSetup:
-    """Model, stable substep, damping and static equilibrium for a beam config;
-    computed once per physics config and shared by its splits."""
-    physics = {k: v for k, v in OmegaConf.to_container(data, resolve=True).items() if k not in _SIZE_KEYS}
-    key = json.dumps(physics, sort_keys=True)
-    if key not in _SETUPS:
-        _SETUPS[key] = _setup(data)
-    return _SETUPS[key]
+def setup(data: Any) -> StructureSetup:
+    """Model, stable substep, damping and static equilibrium for a beam config."""
+    return cached_setup(data, _setup, ("loads",))
 
 
-_SIZE_KEYS = ("splits", "steps", "loads", "name")
-_SETUPS: dict[str, BeamSetup] = {}
-
-
-def _setup(data: Any) -> BeamSetup:
-    model = build_model(data)
-    solver = data.solver
-    dt = positive(data, "dt", "data")
-    reference = model.initial_state(1)
-    fd_step = positive(solver, "fd_step", "data.solver")
-    omega = natural_frequencies(model, np.zeros(model.mass.shape), reference, fd_step)
-    if omega[0] <= 0:
-        raise ConfigError("data.supports leave the beam free to move as a rigid body")
-    alpha, beta = damping_coefficients(data.damping, omega)
-    requested = None if solver.substep == "auto" else positive(solver, "substep", "data.solver")
-    courant = positive(solver, "courant", "data.solver")
-    limit = stable_step(omega, alpha, beta)
-    substeps = choose_substep(dt, limit, courant, requested, "data.solver.substep")
-    h = dt / substeps
-    gravity = model.body_force(non_negative(data, "gravity", "data"))
-    stepper = CentralDifference(model, h, alpha, beta)
-
-    eq = solver.equilibrium
-    if gravity.any():
-        period = 2.0 * math.pi / omega[0]
-        relax = CentralDifference(model, h, 2.0 * omega[0])  # critical damping of mode 1
-        q_eq, state_eq = relax_to_equilibrium(
-            relax,
-            reference,
-            gravity,
-            ramp_steps=int(positive(eq, "ramp_periods", "data.solver.equilibrium") * period / h),
-            tolerance=positive(eq, "tolerance", "data.solver.equilibrium"),
-            max_steps=int(positive(eq, "max_periods", "data.solver.equilibrium") * period / h),
-        )
-    else:
-        q_eq, state_eq = np.zeros((1, *model.mass.shape)), reference
-    return BeamSetup(model, stepper, substeps, dt, gravity, q_eq, state_eq, omega)
-
-
-def damping_coefficients(cfg: Any, omega: np.ndarray) -> tuple[float, float]:
-    """Rayleigh damping C = alpha M + beta K from ``data.damping``: ``rayleigh`` gives
-    the ratio at both listed modes (1-based, in the ascending frequencies of the
-    linearised beam); ``mass`` gives it at the first listed mode with beta = 0, so
-    higher modes are almost undamped."""
-    ratio = non_negative(cfg, "ratio", "data.damping")
-    kind = one_of(cfg.kind, ("rayleigh", "mass"), "data.damping.kind")
-    modes = list(cfg.modes)
-    if len(modes) != 2 or not all(isinstance(m, int) and 1 <= m <= omega.size for m in modes) or modes[0] >= modes[1]:
-        raise ConfigError(f"data.damping.modes={modes} must be two increasing mode numbers in 1..{omega.size}")
-    wi, wj = omega[modes[0] - 1], omega[modes[1] - 1]
-    if kind == "mass":
-        return 2.0 * ratio * wi, 0.0
-    return rayleigh_coefficients(ratio, wi, wj)
+def _setup(data: Any) -> StructureSetup:
+    return structure_setup(data, build_model(data), "beam")
 
 
 def sample_loads(
@@ -249,21 +177,6 @@ def plan_split(data: Any, split: str) -> SplitPlan:
         "supports": OmegaConf.to_container(data.supports, resolve=True),
     }
     return SplitPlan(n_traj, steps, static, attrs, chunks())
-
-
-def response(structure: Any, force: np.ndarray, track_energy: bool = False) -> Record:
-    """The motion of a beam or plate setup from its gravity equilibrium under nodal
-    loads ``(B, T, N, 3)``."""
-    count = force.shape[0]
-    return simulate(
-        structure.stepper,
-        np.repeat(structure.equilibrium, count, axis=0),
-        structure.equilibrium_state.repeat(count),
-        force,
-        structure.gravity_force,
-        structure.substeps,
-        track_energy=track_energy,
-    )
 
 
 def respond(data: Any, forcing: np.ndarray) -> np.ndarray:

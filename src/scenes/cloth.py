@@ -11,7 +11,6 @@ so there is no external force field.
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import dataclass
@@ -26,6 +25,7 @@ from src.errors import ConfigError, SolverError
 from src.physics.cloth import DOFS, Air, ClothModel, drag_rate, energy_balance_error, grid_mesh, simulate
 from src.physics.explicit import CentralDifference
 from src.physics.modal import choose_substep, highest_frequency, stable_step
+from src.scenes.structure import cached_setup
 
 # Bump when the solver's output for an unchanged config changes: cached data is keyed on it.
 VERSION = 1
@@ -89,17 +89,8 @@ def build_model(data: Any) -> ClothModel:
 
 
 def setup(data: Any) -> ClothSetup:
-    """Model, stable substep and stepper for a cloth config; computed once per
-    physics config and shared by its splits."""
-    physics = {k: v for k, v in OmegaConf.to_container(data, resolve=True).items() if k not in _SIZE_KEYS}
-    key = json.dumps(physics, sort_keys=True)
-    if key not in _SETUPS:
-        _SETUPS[key] = _setup(data)
-    return _SETUPS[key]
-
-
-_SIZE_KEYS = ("splits", "steps", "wind", "name", "report")
-_SETUPS: dict[str, ClothSetup] = {}
+    """Model, stable substep and stepper for a cloth config."""
+    return cached_setup(data, _setup, ("wind", "report"))
 
 
 def _setup(data: Any) -> ClothSetup:

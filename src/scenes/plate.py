@@ -10,22 +10,20 @@ Static fields follow the MeshGraphNets conventions (``mesh_pos``, ``cells``,
 
 from __future__ import annotations
 
-import json
 import math
 import time
-from dataclasses import dataclass
 from typing import Any, Iterator
 
 import numpy as np
 from omegaconf import OmegaConf
 
-from src.checks import non_negative, one_of, positive, span
+from src.checks import one_of, positive, span
 from src.data.h5 import Schema, SplitPlan
 from src.errors import ConfigError
-from src.physics.explicit import CentralDifference, energy_balance_error, relax_to_equilibrium, simulate
-from src.physics.modal import choose_substep, highest_frequency, natural_frequencies, stable_step
-from src.physics.shell import DOFS, NODE_CLAMPED, NODE_NORMAL, ShellModel, ShellState, rectangle_mesh
-from src.scenes.beam import damping_coefficients, response
+from src.physics.explicit import CentralDifference, energy_balance_error, simulate
+from src.physics.modal import choose_substep, highest_frequency
+from src.physics.shell import DOFS, NODE_CLAMPED, NODE_NORMAL, ShellModel, rectangle_mesh
+from src.scenes.structure import StructureSetup, cached_setup, response, structure_setup
 
 # Bump when the solver's output for an unchanged config changes: cached data is keyed on it.
 VERSION = 1
@@ -49,20 +47,6 @@ SCHEMA: Schema = {
 
 # Which edge of the rectangle is clamped: (mesh coordinate, at its low or high end).
 CLAMPS = {"x_min": (0, False), "x_max": (0, True), "y_min": (1, False), "y_max": (1, True), "none": None}
-
-
-@dataclass
-class PlateSetup:
-    """A plate ready to integrate: model, stepper and the gravity equilibrium."""
-
-    model: ShellModel
-    stepper: CentralDifference
-    substeps: int
-    dt: float
-    gravity_force: np.ndarray  # (N, 3)
-    equilibrium: np.ndarray  # (1, N, 3)
-    equilibrium_state: ShellState  # B = 1
-    frequencies: np.ndarray  # rad/s, ascending, at the flat reference
 
 
 def build_model(data: Any) -> ShellModel:
@@ -91,54 +75,16 @@ def build_model(data: Any) -> ShellModel:
     )
 
 
-def setup(data: Any) -> PlateSetup:
-    """Model, stable substep, damping and static equilibrium for a plate config;
-    computed once per physics config and shared by its splits."""
-    physics = {k: v for k, v in OmegaConf.to_container(data, resolve=True).items() if k not in _SIZE_KEYS}
-    physics["solver"].pop("batch", None)  # how many trajectories run at once changes no physics
-    key = json.dumps(physics, sort_keys=True)
-    if key not in _SETUPS:
-        _SETUPS[key] = _setup(data)
-    return _SETUPS[key]
+def setup(data: Any) -> StructureSetup:
+    """Model, stable substep, damping and static equilibrium for a plate config."""
+    return cached_setup(data, _setup, ("loads",))
 
 
-_SIZE_KEYS = ("splits", "steps", "loads", "name")
-_SETUPS: dict[str, PlateSetup] = {}
-
-
-def _setup(data: Any) -> PlateSetup:
+def _setup(data: Any) -> StructureSetup:
     model = build_model(data)
     if not model.clamped.any():
         raise ConfigError("data.supports.clamped_edge=none leaves the plate free to move as a rigid body")
-    solver = data.solver
-    dt = positive(data, "dt", "data")
-    reference = model.initial_state(1)
-    fd_step = positive(solver, "fd_step", "data.solver")
-    omega = natural_frequencies(model, np.zeros(model.mass.shape), reference, fd_step)
-    alpha, beta = damping_coefficients(data.damping, omega)
-    requested = None if solver.substep == "auto" else positive(solver, "substep", "data.solver")
-    courant = positive(solver, "courant", "data.solver")
-    limit = stable_step(omega, alpha, beta)
-    substeps = choose_substep(dt, limit, courant, requested, "data.solver.substep")
-    h = dt / substeps
-    gravity = model.body_force(non_negative(data, "gravity", "data"))
-    stepper = CentralDifference(model, h, alpha, beta)
-
-    eq = solver.equilibrium
-    if gravity.any():
-        period = 2.0 * math.pi / omega[0]
-        relax = CentralDifference(model, h, 2.0 * omega[0])  # critical damping of mode 1
-        q_eq, state_eq = relax_to_equilibrium(
-            relax,
-            reference,
-            gravity,
-            ramp_steps=int(positive(eq, "ramp_periods", "data.solver.equilibrium") * period / h),
-            tolerance=positive(eq, "tolerance", "data.solver.equilibrium"),
-            max_steps=int(positive(eq, "max_periods", "data.solver.equilibrium") * period / h),
-        )
-    else:
-        q_eq, state_eq = np.zeros((1, *model.mass.shape)), reference
-    return PlateSetup(model, stepper, substeps, dt, gravity, q_eq, state_eq, omega)
+    return structure_setup(data, model, "plate")
 
 
 def sample_loads(
