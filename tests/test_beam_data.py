@@ -196,6 +196,7 @@ def test_bad_data_file_is_refused_with_a_one_line_error(tiny_beam, case):
         ("data.supports.0.node=40", "data.supports[0].node=40 is not a node"),
         ("data.loads.white_noise.force_std=[5,1]", "must satisfy 0 < low <= high"),
         ("data.steps=2", "data.steps=2 must be at least 3"),
+        ("data.splits.train.seed=-1", "data.splits.train.seed=-1 must be an integer >= 0"),
         ("data.section.depth_points=1", "data.section.depth_points=1 must be at least 2"),
     ],
 )

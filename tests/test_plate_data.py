@@ -159,6 +159,7 @@ def test_data_are_reproducible_and_independent_of_batching(tiny_plate, tmp_path)
         ("data.splits.train.load=sine", "data.splits.train.load='sine' is unknown"),
         ("data.solver.courant=0", "data.solver.courant=0 must be a positive number"),
         ("data.steps=2", "data.steps=2 must be at least 3"),
+        ("data.splits.train.seed=-1", "data.splits.train.seed=-1 must be an integer >= 0"),
     ],
 )
 def test_bad_config_value_is_refused_in_one_line_naming_the_key(tiny_plate, override, message):

@@ -25,7 +25,7 @@ from src.errors import ConfigError, SolverError
 from src.physics.cloth import DOFS, Air, ClothModel, drag_rate, energy_balance_error, grid_mesh, simulate
 from src.physics.explicit import CentralDifference
 from src.physics.modal import choose_substep, highest_frequency, stable_step
-from src.scenes.structure import cached_setup
+from src.scenes.structure import cached_setup, split_size
 
 # Bump when the solver's output for an unchanged config changes: cached data is keyed on it.
 VERSION = 1
@@ -162,23 +162,15 @@ def check_drag(cloth: ClothSetup, wind: np.ndarray) -> None:
 
 def plan_split(data: Any, split: str) -> SplitPlan:
     """How to generate one split; integration happens lazily, chunk by chunk."""
-    spec = data.splits[split]
-    n_traj = positive(spec, "trajectories", f"data.splits.{split}", integer=True)
-    steps = positive(data, "steps", "data", integer=True)
-    if steps < 3:
-        raise ConfigError(f"data.steps={steps} must be at least 3 (two history steps and a target)")
-    batch = positive(data.solver, "batch", "data.solver", integer=True)
-    seed = spec.get("seed")
-    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        raise ConfigError(f"data.splits.{split}.seed={seed!r} must be an integer >= 0")
+    size = split_size(data, split)
     cloth = setup(data)
-    sample_wind(data, seed, 0, 1, 2)  # check data.wind before the file is opened
+    sample_wind(data, size.seed, 0, 1, 2)  # check data.wind before the file is opened
     model = cloth.model
 
     def chunks() -> Iterator[tuple[int, dict[str, np.ndarray]]]:
-        for first in range(0, n_traj, batch):
-            count = min(batch, n_traj - first)
-            wind = sample_wind(data, seed, first, count, steps)
+        for first in range(0, size.trajectories, size.batch):
+            count = min(size.batch, size.trajectories - first)
+            wind = sample_wind(data, size.seed, first, count, size.steps)
             check_drag(cloth, wind)
             record = simulate(cloth.stepper, wind, cloth.gravity_force, cloth.air, cloth.substeps)
             yield (
@@ -209,7 +201,7 @@ def plan_split(data: Any, split: str) -> SplitPlan:
         "air": OmegaConf.to_container(data.air, resolve=True),
         "wind": OmegaConf.to_container(data.wind, resolve=True),
     }
-    return SplitPlan(n_traj, steps, static, attrs, chunks())
+    return SplitPlan(size.trajectories, size.steps, static, attrs, chunks())
 
 
 def static_fields(model: ClothModel) -> dict[str, np.ndarray]:

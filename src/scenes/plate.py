@@ -23,7 +23,7 @@ from src.errors import ConfigError
 from src.physics.explicit import CentralDifference, energy_balance_error, simulate
 from src.physics.modal import choose_substep, highest_frequency
 from src.physics.shell import DOFS, NODE_CLAMPED, NODE_NORMAL, ShellModel, rectangle_mesh
-from src.scenes.structure import StructureSetup, cached_setup, response, structure_setup
+from src.scenes.structure import StructureSetup, cached_setup, response, split_size, structure_setup
 
 # Bump when the solver's output for an unchanged config changes: cached data is keyed on it.
 VERSION = 1
@@ -115,20 +115,15 @@ def sample_loads(
 
 def plan_split(data: Any, split: str) -> SplitPlan:
     """How to generate one split; integration happens lazily, chunk by chunk."""
-    spec = data.splits[split]
-    n_traj = positive(spec, "trajectories", f"data.splits.{split}", integer=True)
-    steps = positive(data, "steps", "data", integer=True)
-    if steps < 3:
-        raise ConfigError(f"data.steps={steps} must be at least 3 (two history steps and a target)")
-    load_kind = one_of(spec.load, ("white_noise",), f"data.splits.{split}.load")
-    batch = positive(data.solver, "batch", "data.solver", integer=True)
+    size = split_size(data, split)
+    load_kind = one_of(data.splits[split].load, ("white_noise",), f"data.splits.{split}.load")
     plate = setup(data)
     model = plate.model
 
     def chunks() -> Iterator[tuple[int, dict[str, np.ndarray]]]:
-        for first in range(0, n_traj, batch):
-            count = min(batch, n_traj - first)
-            force, scale = sample_loads(data, int(spec.seed), first, count, steps, model)
+        for first in range(0, size.trajectories, size.batch):
+            count = min(size.batch, size.trajectories - first)
+            force, scale = sample_loads(data, size.seed, first, count, size.steps, model)
             record = response(plate, force)
             yield (
                 first,
@@ -158,7 +153,7 @@ def plan_split(data: Any, split: str) -> SplitPlan:
         "material": OmegaConf.to_container(data.material, resolve=True),
         "supports": OmegaConf.to_container(data.supports, resolve=True),
     }
-    return SplitPlan(n_traj, steps, static, attrs, chunks())
+    return SplitPlan(size.trajectories, size.steps, static, attrs, chunks())
 
 
 def static_fields(model: ShellModel) -> dict[str, np.ndarray]:

@@ -1,7 +1,7 @@
-"""What the structural scenes share: the setup cache every scene keys on its physics
-config, and, for the beam and the plate, a structure with Rayleigh damping set from its
-natural frequencies, integrated by central differences from its static equilibrium
-under gravity.
+"""What the scenes with a solver share: the sizes of a split, the setup cache every
+scene keys on its physics config, and, for the beam and the plate, a structure with
+Rayleigh damping set from its natural frequencies, integrated by central differences
+from its static equilibrium under gravity.
 """
 
 from __future__ import annotations
@@ -24,6 +24,30 @@ Setup = TypeVar("Setup")
 # Keys of every data config that size a data set without changing its physics.
 _SIZE_KEYS = ("splits", "steps", "name")
 _SETUPS: dict[str, Any] = {}
+
+
+@dataclass(frozen=True)
+class SplitSize:
+    """How much of a split to make, and how."""
+
+    trajectories: int
+    steps: int
+    batch: int  # trajectories integrated at once
+    seed: int  # with a trajectory's index, seeds its own generator
+
+
+def split_size(data: Any, split: str) -> SplitSize:
+    """The checked sizes of ``data.splits[split]``."""
+    spec = data.splits[split]
+    trajectories = positive(spec, "trajectories", f"data.splits.{split}", integer=True)
+    steps = positive(data, "steps", "data", integer=True)
+    if steps < 3:
+        raise ConfigError(f"data.steps={steps} must be at least 3 (two history steps and a target)")
+    batch = positive(data.solver, "batch", "data.solver", integer=True)
+    seed = spec.get("seed")
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        raise ConfigError(f"data.splits.{split}.seed={seed!r} must be an integer >= 0")
+    return SplitSize(trajectories, steps, batch, seed)
 
 
 def cached_setup(data: Any, make: Callable[[Any], Setup], size_keys: tuple[str, ...] = ()) -> Setup:
