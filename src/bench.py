@@ -32,7 +32,9 @@ import numpy as np
 import pandas as pd
 import torch
 from hydra import compose, initialize_config_dir
+from hydra.errors import HydraException
 from omegaconf import DictConfig, OmegaConf, open_dict
+from omegaconf.errors import OmegaConfBaseException
 from torch.utils._python_dispatch import TorchDispatchMode
 
 from src import provenance
@@ -46,8 +48,14 @@ CONF = provenance.ROOT / "conf"
 
 
 def compose_config(name: str, overrides: list[str]) -> DictConfig:
+    """The composed config; an unknown group option or key is a one-line error here, as the
+    commands that Hydra runs itself report it."""
     with initialize_config_dir(str(CONF), version_base="1.3"):
-        return compose(name, overrides=overrides)
+        try:
+            return compose(name, overrides=overrides)
+        except (HydraException, OmegaConfBaseException) as exc:
+            message = str(exc).split("Config search path")[0]  # Hydra appends where it looked
+            raise ConfigError(" ".join(message.split())) from None
 
 
 def bench_generate(overrides: list[str], options: argparse.Namespace) -> pd.DataFrame:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, Iterable
+from typing import Any, Iterable, Sequence
 
 from src.errors import ConfigError
 
@@ -23,10 +23,27 @@ def positive_value(value: Any, label: str, integer: bool = False) -> float:
 
 
 def non_negative(node: Any, key: str, where: str) -> float:
-    value = node.get(key)
-    if not isinstance(value, (int, float)) or isinstance(value, bool) or value < 0:
-        raise ConfigError(f"{where}.{key}={value!r} must be a number >= 0")
-    return float(value)
+    return non_negative_value(node.get(key), f"{where}.{key}")
+
+
+def non_negative_value(value: Any, label: str, integer: bool = False) -> float:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and value >= 0
+    if ok and integer:
+        ok = float(value).is_integer()
+    if not ok:
+        raise ConfigError(f"{label}={value!r} must be {'an integer' if integer else 'a number'} >= 0")
+    return int(value) if integer else float(value)
+
+
+def positive_integers(value: Any, label: str) -> list[int]:
+    """A non-empty list of positive integers."""
+    values = list(value) if isinstance(value, Sequence) and not isinstance(value, str) else []
+    try:
+        if values:
+            return [int(positive_value(v, label, integer=True)) for v in values]
+    except ConfigError:
+        pass
+    raise ConfigError(f"{label}={value!r} must be a non-empty list of positive integers")
 
 
 def one_of(value: Any, choices: Iterable[Any], where: str) -> Any:

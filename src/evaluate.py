@@ -13,6 +13,7 @@ import torch
 from omegaconf import DictConfig
 
 from src.atomic import atomic_path
+from src.checks import positive, positive_integers
 from src.data.datamodule import Trajectories
 from src.errors import ConfigError
 from src.metrics import divergence_step, rmse, rollout_rmse
@@ -27,10 +28,20 @@ def rollout_windows(data: Trajectories, starts: list[int], horizon: int) -> Traj
     return data.map(lambda x: torch.cat([x[:, s - 2 : s + horizon + 1] for s in starts]))
 
 
-def check_horizons(eval_cfg: DictConfig, steps: int) -> tuple[list[int], list[int]]:
-    horizons, starts = sorted(int(h) for h in eval_cfg.horizons), [int(s) for s in eval_cfg.starts]
+def check_eval(eval_cfg: DictConfig) -> tuple[list[int], list[int]]:
+    """The report horizons (sorted) and rollout starts, and the divergence factor, checked
+    before any data are read."""
+    positive(eval_cfg, "divergence_factor", "eval")
+    horizons = sorted(positive_integers(eval_cfg.get("horizons"), "eval.horizons"))
+    starts = positive_integers(eval_cfg.get("starts"), "eval.starts")
     if min(starts) < 2:
         raise ConfigError(f"eval.starts={starts}: a rollout needs two recorded steps before its start")
+    return horizons, starts
+
+
+def check_horizons(eval_cfg: DictConfig, steps: int) -> tuple[list[int], list[int]]:
+    """``check_eval``'s horizons and starts, which trajectories of ``steps`` steps must hold."""
+    horizons, starts = check_eval(eval_cfg)
     if max(starts) + max(horizons) > steps - 1:
         raise ConfigError(
             f"eval.horizons up to {max(horizons)} from eval.starts up to {max(starts)} need test trajectories of "

@@ -28,10 +28,11 @@ from omegaconf import DictConfig, OmegaConf
 from src import provenance
 from src.atomic import write_text
 from src.checkpoint_io import AtomicCheckpointIO
+from src.checks import non_negative, non_negative_value, positive
 from src.cli import user_errors
 from src.data.datamodule import TrajectoryDataModule
 from src.errors import ConfigError, UndefinedCombination
-from src.evaluate import evaluate
+from src.evaluate import check_eval, evaluate
 from src.models.module import SimulatorModule
 
 log = logging.getLogger(__name__)
@@ -50,6 +51,20 @@ def check_combination(cfg: DictConfig) -> None:
             f"ablation={ablation.name} ({ablation.label}) removes the internal-force loss, "
             f"but data={cfg.data.name} has no internal forces along edges, so it is not defined there"
         )
+
+
+def check_values(cfg: DictConfig) -> None:
+    """Refuse the run's own values (seed, threads, training budget, evaluation) before any
+    data are read, rather than after training, or inside Lightning or torch, in many lines."""
+    non_negative_value(cfg.seed, "seed", integer=True)
+    if cfg.threads is not None:
+        non_negative_value(cfg.threads, "threads", integer=True)  # 0 or null: torch's default
+    for key in ("max_steps", "val_every", "stride", "val_horizon"):
+        positive(cfg.train, key, "train", integer=True)
+    for key in ("lr_start", "lr_end"):
+        positive(cfg.train, key, "train")
+    non_negative(cfg.train, "gradient_clip", "train")
+    check_eval(cfg.eval)
 
 
 def signature(cfg: DictConfig, dm: TrajectoryDataModule) -> dict[str, Any]:
@@ -185,6 +200,7 @@ def train_and_evaluate(cfg: DictConfig) -> dict[str, Any]:
     repeated, so an interrupted multirun re-runs only its unfinished jobs. Under DDP,
     rank 0 evaluates and writes; the other ranks return an empty dict."""
     check_combination(cfg)
+    check_values(cfg)
     out = Path(cfg.paths.output_dir)
     full_hash = config_hash(cfg)
     previous = finished(out, cfg, full_hash)

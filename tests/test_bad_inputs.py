@@ -71,6 +71,16 @@ RUN_CONFIG_CASES = {
     "unknown feature": (["data.inputs.piers.node=[stress]"], 2, "model.features.node names 'stress'"),
     "unknown nan policy": (["train.nonfinite=maybe"], 2, "train.nonfinite='maybe' is unknown"),
     "zero batch": (["train.piers.batch_size=0"], 2, "model.batch_size=0 must be a positive integer"),
+    "seed not a number": (["seed=abc"], 2, "seed='abc' must be an integer >= 0"),
+    "negative threads": (["threads=-1"], 2, "threads=-1 must be an integer >= 0"),
+    "negative budget": (["train.max_steps=-5"], 2, "train.max_steps=-5 must be a positive integer"),
+    "no validation rollout": (["train.val_horizon=0"], 2, "train.val_horizon=0 must be a positive integer"),
+    "negative learning rate": (["train.lr_start=-1"], 2, "train.lr_start=-1 must be a positive number"),
+    "zero final learning rate": (["train.lr_end=0"], 2, "train.lr_end=0 must be a positive number"),
+    "negative clip": (["train.gradient_clip=-1"], 2, "train.gradient_clip=-1 must be a number >= 0"),
+    "zero horizon": (["eval.horizons=[0]"], 2, "eval.horizons=[0] must be a non-empty list of positive integers"),
+    "no horizons": (["eval.horizons=[]"], 2, "eval.horizons=[] must be a non-empty list of positive integers"),
+    "zero divergence factor": (["eval.divergence_factor=0"], 2, "eval.divergence_factor=0 must be a positive"),
 }
 
 

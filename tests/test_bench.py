@@ -110,6 +110,22 @@ def test_flops_are_counted_from_dense_products_only():
     assert flops.total == 0
 
 
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("model=baseline3", "Could not find 'model/baseline3' Available options in 'model': baseline1 piers"),
+        ("data.youngs=1", "Could not override 'data.youngs'"),
+    ],
+)
+def test_a_bad_override_is_one_line_and_writes_nothing(tmp_path, override, message):
+    out = tmp_path / "results"
+    done = subprocess.run([sys.executable, "-m", "src.bench", "rollout", override, "--results", str(out)],
+                          cwd=ROOT, capture_output=True, text=True)
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0]
+    assert not out.exists()
+
+
 def test_rows_are_replaced_per_device_and_rows_from_before_devices_count_as_cpu(tmp_path):
     from src.bench import record
 
