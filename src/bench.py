@@ -32,14 +32,12 @@ import numpy as np
 import pandas as pd
 import torch
 from hydra import compose, initialize_config_dir
-from hydra.errors import HydraException
 from omegaconf import DictConfig, OmegaConf, open_dict
-from omegaconf.errors import OmegaConfBaseException
 from torch.utils._python_dispatch import TorchDispatchMode
 
 from src import provenance
 from src.atomic import write_text
-from src.cli import user_errors
+from src.cli import CONFIG_ERRORS, one_line, user_errors
 from src.data.store import ensure_split
 from src.errors import ConfigError
 from src.reports.bench import read_bench_csv, write_bench_summary
@@ -53,9 +51,8 @@ def compose_config(name: str, overrides: list[str]) -> DictConfig:
     with initialize_config_dir(str(CONF), version_base="1.3"):
         try:
             return compose(name, overrides=overrides)
-        except (HydraException, OmegaConfBaseException) as exc:
-            message = str(exc).split("Config search path")[0]  # Hydra appends where it looked
-            raise ConfigError(" ".join(message.split())) from None
+        except CONFIG_ERRORS as exc:
+            raise ConfigError(one_line(exc)) from None
 
 
 def bench_generate(overrides: list[str], options: argparse.Namespace) -> pd.DataFrame:

@@ -1,14 +1,23 @@
-"""Entry-point plumbing shared by the ``python -m src.*`` commands."""
+"""Entry-point plumbing shared by the ``python -m src.*`` commands: every error a user can
+cause ends the command with one line on stderr and exit status 2."""
 
 from __future__ import annotations
 
 import functools
+import os
 import sys
-from typing import Callable, TypeVar
+from typing import Any, Callable, TypeVar
 
+import hydra
+from hydra.errors import HydraException
+from omegaconf.errors import OmegaConfBaseException
+
+from src import provenance
 from src.errors import HarnessError
 
 T = TypeVar("T")
+
+CONFIG_ERRORS = (HydraException, OmegaConfBaseException)  # unknown option or key, bad override syntax
 
 
 def user_errors(fn: Callable[..., T]) -> Callable[..., T]:
@@ -19,7 +28,48 @@ def user_errors(fn: Callable[..., T]) -> Callable[..., T]:
         try:
             return fn(*args, **kwargs)
         except HarnessError as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            sys.exit(2)
+            _refuse(str(exc))
 
     return wrapper
+
+
+def command(config_name: str) -> Callable[[Callable[[Any], T]], Callable[[], T | None]]:
+    """``@hydra.main`` on ``conf/<config_name>.yaml`` for a task, with the task's
+    HarnessErrors and Hydra's own config errors each reported in one line. Hydra would
+    print its config errors in several lines with a hint about HYDRA_FULL_ERROR; a user who
+    sets that variable gets Hydra's full report as usual."""
+
+    def wrap(task: Callable[[Any], T]) -> Callable[[], T | None]:
+        hydra_main = hydra.main(
+            version_base="1.3", config_path=str(provenance.ROOT / "conf"), config_name=config_name
+        )(user_errors(task))
+
+        @functools.wraps(task)
+        def main() -> T | None:
+            if os.environ.get("HYDRA_FULL_ERROR"):
+                return hydra_main()
+            os.environ["HYDRA_FULL_ERROR"] = "1"  # Hydra raises its errors instead of printing them
+            try:
+                return hydra_main()
+            except CONFIG_ERRORS as exc:
+                _refuse(one_line(exc))
+            finally:
+                del os.environ["HYDRA_FULL_ERROR"]
+
+        return main
+
+    return wrap
+
+
+def one_line(exc: BaseException) -> str:
+    """A Hydra or OmegaConf error's message, with the OmegaConf error it wraps (which names
+    the key), in one line and without the config search path Hydra appends."""
+    parts = [str(exc)]
+    if isinstance(exc.__cause__, OmegaConfBaseException):
+        parts.append(str(exc.__cause__))
+    return " ".join(" ".join(parts).split("Config search path")[0].split())
+
+
+def _refuse(message: str) -> None:
+    print(f"error: {message}", file=sys.stderr)
+    sys.exit(2)

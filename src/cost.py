@@ -18,14 +18,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-import hydra
 import numpy as np
 import torch
 from omegaconf import DictConfig, open_dict
 
-from src import provenance
 from src.checks import positive
-from src.cli import user_errors
+from src.cli import command
 from src.data.store import load_split
 from src.errors import ConfigError, SolverError
 from src.evaluate import check_horizons
@@ -108,8 +106,7 @@ def model_rows(cfg: DictConfig) -> list[dict[str, Any]]:
     ]
 
 
-@hydra.main(version_base="1.3", config_path=str(provenance.ROOT / "conf"), config_name="cost")
-@user_errors
+@command("cost")
 def main(cfg: DictConfig) -> None:
     if not hasattr(scene_module(cfg.data.scene), "respond"):
         raise ConfigError(f"data={cfg.data.name} has no solver to compare with (its trajectories are read from files)")

@@ -5,12 +5,10 @@
 
 from __future__ import annotations
 
-import hydra
 import numpy as np
 from omegaconf import DictConfig
 
-from src import provenance
-from src.cli import user_errors
+from src.cli import command
 from src.data.store import ensure_split, load_split
 
 
@@ -34,8 +32,7 @@ def summary_line(split: str, data, generated: bool) -> str:
     )
 
 
-@hydra.main(version_base="1.3", config_path=str(provenance.ROOT / "conf"), config_name="generate")
-@user_errors
+@command("generate")
 def main(cfg: DictConfig) -> None:
     print(f"{cfg.data.name} ({cfg.scale.name} scale)")
     for split in split_names(cfg):

@@ -16,7 +16,6 @@ import platform
 from pathlib import Path
 from typing import Any
 
-import hydra
 import lightning as L
 import numpy as np
 import torch
@@ -29,7 +28,7 @@ from src import provenance
 from src.atomic import write_text
 from src.checkpoint_io import AtomicCheckpointIO
 from src.checks import non_negative, non_negative_value, positive
-from src.cli import user_errors
+from src.cli import command
 from src.data.datamodule import TrajectoryDataModule
 from src.errors import ConfigError, UndefinedCombination
 from src.evaluate import check_eval, evaluate
@@ -285,8 +284,7 @@ def train_and_evaluate(cfg: DictConfig) -> dict[str, Any]:
     return metrics
 
 
-@hydra.main(version_base="1.3", config_path=str(provenance.ROOT / "conf"), config_name="run")
-@user_errors
+@command("run")
 def main(cfg: DictConfig) -> float | None:
     multirun = HydraConfig.get().mode == RunMode.MULTIRUN
     try:

@@ -18,7 +18,6 @@ import logging
 from pathlib import Path
 from typing import Any
 
-import hydra
 import numpy as np
 import pandas as pd
 import torch
@@ -26,7 +25,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from src import provenance
 from src.atomic import write_text
-from src.cli import user_errors
+from src.cli import command
 from src.data.datamodule import Trajectories
 from src.data.store import load_split
 from src.errors import ConfigError, SolverError
@@ -102,8 +101,7 @@ def run_case(cfg: DictConfig, name: str, case: DictConfig, models: dict[str, Sim
     return cells
 
 
-@hydra.main(version_base="1.3", config_path=str(provenance.ROOT / "conf"), config_name="stability")
-@user_errors
+@command("stability")
 def main(cfg: DictConfig) -> None:
     runs = table_runs(cfg.paths.results_dir, cfg.data.name, cfg.scale.name)
     models = {

@@ -2,11 +2,13 @@
 message naming the culprit, and no file written before it changes."""
 from __future__ import annotations
 
+import os
 import shutil
 import sys
 
 import pytest
 from hydra.core.global_hydra import GlobalHydra
+from hydra.errors import MissingConfigException
 
 import src.generate
 import src.run
@@ -50,61 +52,69 @@ def world(tmp_path_factory):
 
 
 GENERATE_CONFIG_CASES = {
-    "unknown scene": (["data=tower"], 1, "Could not find 'data/tower'"),
-    "unknown key": (["data.youngs=1"], 1, "Key 'youngs' is not in struct"),
-    "unknown material": (["data.material.model=steel"], 2, "data.material.model='steel' is unknown"),
-    "negative modulus": (["data.material.youngs_modulus=-1"], 2, "data.material.youngs_modulus=-1 must be a positive"),
-    "zero area": (["data.geometry.area=0"], 2, "data.geometry.area=0 must be a positive number"),
-    "fractional elements": (["data.geometry.elements=2.5"], 2, "data.geometry.elements=2.5 must be a positive integer"),
-    "unstable step": (["data.solver.substep=0.01"], 2, "data.solver.substep=0.01 s is above the stable limit"),
-    "bad damping modes": (["data.damping.modes=[4,1]"], 2, "data.damping.modes=[4, 1] must be two increasing"),
+    "unknown scene": (["data=tower"], "Could not find 'data/tower'"),
+    "unknown key": (["data.youngs=1"], "Key 'youngs' is not in struct"),
+    "unknown material": (["data.material.model=steel"], "data.material.model='steel' is unknown"),
+    "negative modulus": (["data.material.youngs_modulus=-1"], "data.material.youngs_modulus=-1 must be a positive"),
+    "zero area": (["data.geometry.area=0"], "data.geometry.area=0 must be a positive number"),
+    "fractional elements": (["data.geometry.elements=2.5"], "data.geometry.elements=2.5 must be a positive integer"),
+    "unstable step": (["data.solver.substep=0.01"], "data.solver.substep=0.01 s is above the stable limit"),
+    "bad damping modes": (["data.damping.modes=[4,1]"], "data.damping.modes=[4, 1] must be two increasing"),
 }
 
 RUN_CONFIG_CASES = {
-    "unknown model": (["model=transformer"], 1, "Could not find 'model/transformer'"),
-    "unknown ablation": (["ablation=no_gru"], 1, "Could not find 'ablation/no_gru'"),
-    "ablation of baseline": (["model=baseline1", "ablation=zero_hidden"], 2, "ablation=zero_hidden modifies piers"),
-    "no edge forces": (["ablation=no_force_loss", "data.edge_forces=false"], 2, "has no internal forces along edges"),
-    "window too long": (["train.piers.window=500"], 2, "window 500 needs trajectories of at least 503 steps"),
-    "horizon too long": (["eval.horizons=[1000]"], 2, "eval.horizons up to 1000"),
-    "start too early": (["eval.starts=[1]"], 2, "eval.starts=[1]: a rollout needs two recorded steps"),
-    "unknown feature": (["data.inputs.piers.node=[stress]"], 2, "model.features.node names 'stress'"),
-    "unknown nan policy": (["train.nonfinite=maybe"], 2, "train.nonfinite='maybe' is unknown"),
-    "zero batch": (["train.piers.batch_size=0"], 2, "model.batch_size=0 must be a positive integer"),
-    "seed not a number": (["seed=abc"], 2, "seed='abc' must be an integer >= 0"),
-    "negative threads": (["threads=-1"], 2, "threads=-1 must be an integer >= 0"),
-    "negative budget": (["train.max_steps=-5"], 2, "train.max_steps=-5 must be a positive integer"),
-    "no validation rollout": (["train.val_horizon=0"], 2, "train.val_horizon=0 must be a positive integer"),
-    "negative learning rate": (["train.lr_start=-1"], 2, "train.lr_start=-1 must be a positive number"),
-    "zero final learning rate": (["train.lr_end=0"], 2, "train.lr_end=0 must be a positive number"),
-    "negative clip": (["train.gradient_clip=-1"], 2, "train.gradient_clip=-1 must be a number >= 0"),
-    "zero horizon": (["eval.horizons=[0]"], 2, "eval.horizons=[0] must be a non-empty list of positive integers"),
-    "no horizons": (["eval.horizons=[]"], 2, "eval.horizons=[] must be a non-empty list of positive integers"),
-    "zero divergence factor": (["eval.divergence_factor=0"], 2, "eval.divergence_factor=0 must be a positive"),
+    "unknown model": (["model=transformer"], "Could not find 'model/transformer'"),
+    "unknown ablation": (["ablation=no_gru"], "Could not find 'ablation/no_gru'"),
+    "ablation of baseline": (["model=baseline1", "ablation=zero_hidden"], "ablation=zero_hidden modifies piers"),
+    "no edge forces": (["ablation=no_force_loss", "data.edge_forces=false"], "has no internal forces along edges"),
+    "window too long": (["train.piers.window=500"], "window 500 needs trajectories of at least 503 steps"),
+    "horizon too long": (["eval.horizons=[1000]"], "eval.horizons up to 1000"),
+    "start too early": (["eval.starts=[1]"], "eval.starts=[1]: a rollout needs two recorded steps"),
+    "unknown feature": (["data.inputs.piers.node=[stress]"], "model.features.node names 'stress'"),
+    "unknown nan policy": (["train.nonfinite=maybe"], "train.nonfinite='maybe' is unknown"),
+    "zero batch": (["train.piers.batch_size=0"], "model.batch_size=0 must be a positive integer"),
+    "seed not a number": (["seed=abc"], "seed='abc' must be an integer >= 0"),
+    "negative threads": (["threads=-1"], "threads=-1 must be an integer >= 0"),
+    "negative budget": (["train.max_steps=-5"], "train.max_steps=-5 must be a positive integer"),
+    "no validation rollout": (["train.val_horizon=0"], "train.val_horizon=0 must be a positive integer"),
+    "negative learning rate": (["train.lr_start=-1"], "train.lr_start=-1 must be a positive number"),
+    "zero final learning rate": (["train.lr_end=0"], "train.lr_end=0 must be a positive number"),
+    "negative clip": (["train.gradient_clip=-1"], "train.gradient_clip=-1 must be a number >= 0"),
+    "zero horizon": (["eval.horizons=[0]"], "eval.horizons=[0] must be a non-empty list of positive integers"),
+    "no horizons": (["eval.horizons=[]"], "eval.horizons=[] must be a non-empty list of positive integers"),
+    "zero divergence factor": (["eval.divergence_factor=0"], "eval.divergence_factor=0 must be a positive"),
 }
 
 
 @pytest.mark.parametrize("case", sorted(GENERATE_CONFIG_CASES))
 def test_bad_generation_config(case, world, monkeypatch, capsys):
     root, data, _ = world
-    args, code, message = GENERATE_CONFIG_CASES[case]
+    args, message = GENERATE_CONFIG_CASES[case]
     before = snapshot(root)
     got, err = invoke(src.generate, ["scale=tiny", f"paths.data_dir={data}", *args], monkeypatch, capsys)
-    assert got == code and message in err
+    assert got == 2 and message in err and err.strip().splitlines()[-1].startswith("error:")
     assert snapshot(root) == before
 
 
 @pytest.mark.parametrize("case", sorted(RUN_CONFIG_CASES))
 def test_bad_run_config(case, world, monkeypatch, capsys, tmp_path):
     root, data, _ = world
-    args, code, message = RUN_CONFIG_CASES[case]
+    args, message = RUN_CONFIG_CASES[case]
     before = snapshot(root)
     got, err = invoke(src.run, ["scale=tiny", f"paths.data_dir={data}", f"hydra.run.dir={tmp_path}", *args],
                       monkeypatch, capsys)
-    assert got == code and message in err
-    if code == 2:
-        assert err.strip().splitlines()[-1].startswith("error:")
+    assert got == 2 and message in err and err.strip().splitlines()[-1].startswith("error:")
     assert snapshot(root) == before
+
+
+def test_hydras_full_report_stays_available_on_request(world, monkeypatch, capsys, tmp_path):
+    root, data, _ = world
+    args = ["scale=tiny", f"paths.data_dir={data}", f"hydra.run.dir={tmp_path}", "model=transformer"]
+    assert invoke(src.run, args, monkeypatch, capsys)[0] == 2
+    assert "HYDRA_FULL_ERROR" not in os.environ  # set only while the command runs
+    monkeypatch.setenv("HYDRA_FULL_ERROR", "1")
+    with pytest.raises(MissingConfigException, match="model/transformer"):
+        invoke(src.run, args, monkeypatch, capsys)
 
 
 @pytest.mark.parametrize("case", sorted(BAD_FILES))
