@@ -12,10 +12,11 @@ plot (src/reports/studies.py), the figures of both from the saved rollouts and l
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 from src import provenance
+from src.cli import user_errors
+from src.errors import DataError
 from src.reports.bench import write_bench_summary
 from src.reports.figures import write_figures
 from src.reports.index import write_index
@@ -24,6 +25,7 @@ from src.reports.tables import DISPLACEMENT, collect, write_tables
 from src.reports.vibration import write_vibration
 
 
+@user_errors
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m src.report", description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=Path, default=provenance.ROOT / "results" / "runs")
@@ -35,8 +37,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     df, incomplete = collect(args.runs)
     if df.empty:
-        print(f"error: no completed runs (metrics.json) under {args.runs}", file=sys.stderr)
-        sys.exit(2)
+        raise DataError(f"no completed runs (metrics.json) under {args.runs}")
     for path in write_tables(df, incomplete, args.out):
         print(f"wrote {path}")
         print(path.read_text())
@@ -59,7 +60,8 @@ def main(argv: list[str] | None = None) -> None:
         print(f"wrote {write_bench_summary(args.out / 'bench')}")
     print(f"wrote {write_index(args.out)}")
     for job in incomplete:
-        print(f"incomplete (no metrics.json): {job}")
+        state = "unreadable" if (Path(job) / "metrics.json").exists() else "no"
+        print(f"incomplete ({state} metrics.json): {job}")
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ from hydra.core.global_hydra import GlobalHydra
 from hydra.errors import MissingConfigException
 
 import src.generate
+import src.report
 import src.run
 from src.data.store import ensure_split
 from src.run import train_and_evaluate
@@ -158,3 +159,19 @@ def test_bad_checkpoint(case, world, monkeypatch, capsys, tmp_path):
                       monkeypatch, capsys)
     assert got == 2 and message in err
     assert snapshot(root) == before
+
+
+def test_the_report_names_a_damaged_rollout_file_and_an_unreadable_run(world, capsys, tmp_path):
+    _, _, runs = world
+    for name in ("piers", "baseline1"):
+        shutil.copytree(runs[name].parent.parent, tmp_path / "runs" / name, ignore=shutil.ignore_patterns("*.ckpt"))
+    report = ["--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "out")]
+    (tmp_path / "runs" / "baseline1" / "metrics.json").write_text("{not json")
+    src.report.main(report)  # the other run is reported; this one is listed
+    assert f"incomplete (unreadable metrics.json): {tmp_path / 'runs' / 'baseline1'}" in capsys.readouterr().out
+    damaged = tmp_path / "runs" / "piers" / "rollouts.h5"
+    damaged.write_bytes(b"not hdf5")
+    with pytest.raises(SystemExit) as exit_info:
+        src.report.main(report)
+    err = capsys.readouterr().err.strip()
+    assert exit_info.value.code == 2 and len(err.splitlines()) == 1 and f"{damaged} is missing or damaged" in err

@@ -16,7 +16,6 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-import h5py
 import numpy as np
 import pandas as pd
 from matplotlib.collections import LineCollection
@@ -29,6 +28,7 @@ from src.atomic import atomic_path
 from src.data.store import load_split, split_path
 from src.graphs import graph_from_split
 from src.reports.plotting import plt, save_png
+from src.reports.rollout_file import open_rollouts
 from src.reports.tables import REFERENCE, ROWS
 
 SNAPSHOTS = 4  # rollout steps shown per model, evenly spaced up to the longest horizon
@@ -90,7 +90,7 @@ def learning_curves(runs: pd.DataFrame, title: str, path: Path) -> Path | None:
 
 def most_active_window(run_dir: str) -> int:
     """The test rollout whose ground truth moves most: the one worth drawing."""
-    with h5py.File(Path(run_dir) / "rollouts.h5", "r") as f:
+    with open_rollouts(run_dir) as f:
         truth = f["ground_truth"][()]
     return int(np.argmax(truth.std(axis=1).reshape(truth.shape[0], -1).max(axis=1)))
 
@@ -101,7 +101,7 @@ def rollouts(models: pd.DataFrame) -> dict[str, dict[str, np.ndarray]]:
     window = most_active_window(models["run_dir"].iloc[0])
     data = {}
     for name, run_dir in zip(models["name"], models["run_dir"]):
-        with h5py.File(Path(run_dir) / "rollouts.h5", "r") as f:
+        with open_rollouts(run_dir) as f:
             data[name] = {k: f[k][window] for k in ("prediction", "ground_truth")}
             if "stress_prediction" in f:
                 data[name].update(stress=f["stress_prediction"][window, ..., 0],

@@ -9,12 +9,12 @@ import json
 import math
 from pathlib import Path
 
-import h5py
 import pandas as pd
 
 from src.atomic import write_text
 from src.metrics import vibration_errors, vibration_keys
 from src.reports.index import provenance_notes
+from src.reports.rollout_file import open_rollouts
 from src.reports.tables import DISPLACEMENT, REFERENCE, ROWS, table_command
 
 # Shown as percentages, except the phase (degrees).
@@ -23,7 +23,7 @@ HEADINGS = {"frequency": "frequency (%)", "amplitude": "RMS amplitude (%)", "pha
 
 def run_errors(run_dir: str, active: float, bands: int) -> dict[str, float]:
     dt = float(json.loads((Path(run_dir) / "metrics.json").read_text())["config"]["data"]["dt"])
-    with h5py.File(Path(run_dir) / "rollouts.h5", "r") as f:
+    with open_rollouts(run_dir) as f:
         return vibration_errors(f["prediction"][()], f["ground_truth"][()], dt, active, bands)
 
 
@@ -80,5 +80,5 @@ def _cell(row: pd.Series, key: str, factor: float) -> str:
 
 
 def _horizon(run_dir: str) -> int:
-    with h5py.File(Path(run_dir) / "rollouts.h5", "r") as f:
+    with open_rollouts(run_dir) as f:
         return int(f["prediction"].shape[1])
