@@ -33,6 +33,7 @@ from src.data.datamodule import TrajectoryDataModule
 from src.errors import ConfigError, UndefinedCombination
 from src.evaluate import check_eval, evaluate
 from src.models.module import SimulatorModule
+from src.run_folder import read_metrics
 
 log = logging.getLogger(__name__)
 
@@ -128,7 +129,7 @@ def finished(out: Path, cfg: DictConfig, full_hash: str) -> dict[str, Any] | Non
     path = out / "metrics.json"
     if not path.exists() or cfg.overwrite:
         return None
-    previous = json.loads(path.read_text())
+    previous = read_metrics(path)
     # From the stored config, not its stored hash: runs written before the hash ignored
     # the folders' location still count as the same config.
     stored = config_hash(previous["config"]) if "config" in previous else previous.get("config_hash")

@@ -35,6 +35,7 @@ from src.models.module import SimulatorModule
 from src.reports.index import provenance_notes
 from src.reports.tables import table_runs
 from src.rollout import rollout
+from src.run_folder import load_trained
 from src.scenes import scene_module
 
 log = logging.getLogger(__name__)
@@ -105,9 +106,7 @@ def run_case(cfg: DictConfig, name: str, case: DictConfig, models: dict[str, Sim
 def main(cfg: DictConfig) -> None:
     runs = table_runs(cfg.paths.results_dir, cfg.data.name, cfg.scale.name)
     models = {
-        run["row"]: SimulatorModule.load_from_checkpoint(
-            run["dir"] / "checkpoints" / run["best_checkpoint"], map_location="cpu"
-        ).eval()
+        run["row"]: load_trained(run["dir"] / "checkpoints" / run["best_checkpoint"])
         for run in runs
     }
     table = pd.DataFrame({name: run_case(cfg, name, case, models) for name, case in cfg.cases.items()})

@@ -2,17 +2,21 @@
 message naming the culprit, and no file written before it changes."""
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import sys
+from pathlib import Path
 
 import pytest
 from hydra.core.global_hydra import GlobalHydra
 from hydra.errors import MissingConfigException
 
+import src.cost
 import src.generate
 import src.report
 import src.run
+import src.stability
 from src.data.store import ensure_split
 from src.run import train_and_evaluate
 from tests.conftest import compose_config
@@ -175,3 +179,28 @@ def test_the_report_names_a_damaged_rollout_file_and_an_unreadable_run(world, ca
         src.report.main(report)
     err = capsys.readouterr().err.strip()
     assert exit_info.value.code == 2 and len(err.splitlines()) == 1 and f"{damaged} is missing or damaged" in err
+
+
+RUN_FILE_CASES = {  # command, damaged file in the finished run -> what the one-line error names
+    "cost, metrics": (src.cost, "metrics.json", "metrics.json is missing or damaged"),
+    "stability, metrics": (src.stability, "metrics.json", "metrics.json is missing or damaged"),
+    "stability, checkpoint": (src.stability, "best checkpoint", "ckpt is not a readable checkpoint"),
+    "rerun, metrics": (src.run, "metrics.json", "metrics.json is missing or damaged"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(RUN_FILE_CASES))
+def test_a_damaged_file_of_a_finished_run_is_named(case, world, monkeypatch, capsys, tmp_path):
+    _, data, runs = world
+    module, damaged, message = RUN_FILE_CASES[case]
+    run_dir = tmp_path / "runs" / "elastic_beam" / "tiny" / "piers-none" / "seed0"
+    shutil.copytree(runs["piers"].parent.parent, run_dir)
+    if damaged == "best checkpoint":
+        damaged = Path("checkpoints") / json.loads((run_dir / "metrics.json").read_text())["best_checkpoint"]
+    (run_dir / damaged).write_bytes(b"\x00 damaged")
+    before = snapshot(tmp_path)
+    where = [f"hydra.run.dir={run_dir}", "hydra.output_subdir=null"] if module is src.run else [
+        f"paths.results_dir={tmp_path}"]
+    got, err = invoke(module, ["scale=tiny", f"paths.data_dir={data}", *where], monkeypatch, capsys)
+    assert got == 2 and message in err and str(run_dir) in err and len(err.strip().splitlines()) == 1
+    assert snapshot(tmp_path) == before

@@ -12,7 +12,6 @@ figures need the data under ``paths.data_dir``; a group without it gets no snaps
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,8 +27,8 @@ from src.atomic import atomic_path
 from src.data.store import load_split, split_path
 from src.graphs import graph_from_split
 from src.reports.plotting import plt, save_png
-from src.reports.rollout_file import open_rollouts
 from src.reports.tables import REFERENCE, ROWS
+from src.run_folder import open_rollouts, read_metrics
 
 SNAPSHOTS = 4  # rollout steps shown per model, evenly spaced up to the longest horizon
 GIF_FRAMES, GIF_FRAME_MS = 40, 150  # frames per animation, evenly spaced over the rollout; display time
@@ -52,7 +51,7 @@ def order(runs: pd.DataFrame) -> pd.DataFrame:
 
 
 def load_geometry(run_dir: str, data_dir: str | None) -> Geometry | None:
-    cfg = OmegaConf.create(json.loads((Path(run_dir) / "metrics.json").read_text())["config"])
+    cfg = OmegaConf.create(read_metrics(Path(run_dir) / "metrics.json")["config"])
     folder = data_dir or cfg.paths.data_dir
     split = str(cfg.get("eval", {}).get("split", "test"))
     if not split_path(cfg.data, split, folder).exists():

@@ -9,7 +9,6 @@ step. Written as Markdown, CSV and LaTeX to results/<scene>/<table>[_<scale>].*.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -17,8 +16,9 @@ from typing import Any
 import pandas as pd
 
 from src.atomic import write_text
-from src.errors import ConfigError
+from src.errors import ConfigError, DataError
 from src.reports.index import provenance_notes
+from src.run_folder import read_metrics
 
 ROWS = ["Piers", "Baseline I", "Baseline II", "Baseline III"]
 DISPLACEMENT = "displacement"
@@ -30,7 +30,7 @@ def table_runs(results_dir: str | Path, scene: str, scale: str) -> list[dict[str
     """The metrics of every finished run of a scene's table (one with a best checkpoint),
     in the table's row order, each with its folder (``dir``) and row label (``row``)."""
     folder = Path(results_dir) / "runs" / str(scene) / str(scale)
-    runs = [json.loads(p.read_text()) | {"dir": p.parent} for p in sorted(folder.glob("*/seed*/metrics.json"))]
+    runs = [read_metrics(p) | {"dir": p.parent} for p in sorted(folder.glob("*/seed*/metrics.json"))]
     runs = [r for r in runs if r.get("best_checkpoint")]
     if not runs:
         raise ConfigError(f"no finished runs under {folder}: run `python -m src.run experiment=...` first")
@@ -49,8 +49,8 @@ def collect(runs: Path) -> tuple[pd.DataFrame, list[str]]:
         if (job / "skipped.txt").exists() and not path.exists():  # an undefined model/ablation pair in a grid
             continue
         try:
-            m = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError):
+            m = read_metrics(path)
+        except DataError:
             incomplete.append(str(job))
             continue
         row = {

@@ -5,7 +5,6 @@ results/<scene>/vibration[_<scale>].{md,csv} next to the scene's table."""
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -14,15 +13,15 @@ import pandas as pd
 from src.atomic import write_text
 from src.metrics import vibration_errors, vibration_keys
 from src.reports.index import provenance_notes
-from src.reports.rollout_file import open_rollouts
 from src.reports.tables import DISPLACEMENT, REFERENCE, ROWS, table_command
+from src.run_folder import open_rollouts, read_metrics
 
 # Shown as percentages, except the phase (degrees).
 HEADINGS = {"frequency": "frequency (%)", "amplitude": "RMS amplitude (%)", "phase": "phase (deg)"}
 
 
 def run_errors(run_dir: str, active: float, bands: int) -> dict[str, float]:
-    dt = float(json.loads((Path(run_dir) / "metrics.json").read_text())["config"]["data"]["dt"])
+    dt = float(read_metrics(Path(run_dir) / "metrics.json")["config"]["data"]["dt"])
     with open_rollouts(run_dir) as f:
         return vibration_errors(f["prediction"][()], f["ground_truth"][()], dt, active, bands)
 
