@@ -467,17 +467,29 @@ def record(name: str, rows: pd.DataFrame, results_dir: Path) -> Path:
     return path
 
 
+def positive_int(text: str) -> int:
+    """An option's positive integer; argparse names the option and this type if it fails."""
+    value = int(text)
+    if value < 1:
+        raise ValueError(text)
+    return value
+
+
+def positive_ints(text: str) -> list[int]:
+    return [positive_int(v) for v in text.split(",")]
+
+
 @user_errors
 def main(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(prog="python -m src.bench", description="benchmarks; see the module docstring")
     parser.add_argument("bench", choices=sorted(BENCHES))
-    parser.add_argument("--iterations", type=int, default=20, help="timed training iterations (train)")
-    parser.add_argument("--nodes", type=lambda v: [int(n) for n in v.split(",")], default=[100, 300, 1000, 3000, 10000],
+    parser.add_argument("--iterations", type=positive_int, default=20, help="timed training iterations (train)")
+    parser.add_argument("--nodes", type=positive_ints, default=[100, 300, 1000, 3000, 10000],
                         help="about these many mesh nodes (scaling: the default mesh's divisions, scaled)")
     parser.add_argument("--models", type=lambda v: v.split(","), default=["piers", "baseline1"], help="scaling")
-    parser.add_argument("--steps", type=int, default=10, help="timed rollout steps per trajectory (scaling)")
-    parser.add_argument("--substeps", type=int, default=20, help="timed solver substeps (scaling)")
-    parser.add_argument("--repeats", type=int, default=2, help="best of this many timings (scaling)")
+    parser.add_argument("--steps", type=positive_int, default=10, help="timed rollout steps per trajectory (scaling)")
+    parser.add_argument("--substeps", type=positive_int, default=20, help="timed solver substeps (scaling)")
+    parser.add_argument("--repeats", type=positive_int, default=2, help="best of this many timings (scaling)")
     parser.add_argument("--device", type=bench_device, default="cpu", help="cpu or cuda (train, rollout, scaling)")
     parser.add_argument("--results", type=Path, default=provenance.ROOT / "results", help="writes <results>/bench/")
     parser.add_argument("overrides", nargs="*", help="Hydra overrides such as data=elastic_beam")

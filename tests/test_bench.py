@@ -126,6 +126,14 @@ def test_a_bad_override_is_one_line_and_writes_nothing(tmp_path, override, messa
     assert not out.exists()
 
 
+@pytest.mark.parametrize("option", [["train", "--iterations", "0"], ["scaling", "--nodes", "100,0"]])
+def test_a_count_option_below_one_is_refused_naming_it(tmp_path, option):
+    done = subprocess.run([sys.executable, "-m", "src.bench", *option, "--results", str(tmp_path)],
+                          cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode == 2 and f"argument {option[1]}: invalid positive_int" in done.stderr
+    assert not list(tmp_path.iterdir())
+
+
 def test_rows_are_replaced_per_device_and_rows_from_before_devices_count_as_cpu(tmp_path):
     from src.bench import record
 
