@@ -10,8 +10,11 @@ from typing import Iterator
 
 from src.errors import OutputError
 
-# Disk full, quota, read-only file system, no permission: the user's to fix, not a bug.
-_NO_WRITE = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM}
+# Disk full, quota, read-only file system, no permission, a file where a folder should be
+# or a folder that cannot be made: the user's to fix, not a bug.
+_NO_WRITE = {
+    errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.ENOTDIR, errno.EEXIST, errno.ENOENT
+}
 
 
 @contextmanager
@@ -27,18 +30,25 @@ def atomic_path(path: Path) -> Iterator[Path]:
             os.fsync(fh.fileno())
         os.replace(tmp, path)
     except OSError as exc:
-        tmp.unlink(missing_ok=True)
+        _discard(tmp)
         if exc.errno in _NO_WRITE:
             raise OutputError(f"{path}: cannot write ({exc.strerror}); the files already there are untouched") from None
         raise
     except BaseException:
-        tmp.unlink(missing_ok=True)
+        _discard(tmp)
         raise
 
 
 def write_text(path: Path, text: str) -> None:
     with atomic_path(path) as tmp:
         tmp.write_text(text)
+
+
+def _discard(tmp: Path) -> None:
+    try:
+        tmp.unlink(missing_ok=True)
+    except OSError:  # its folder could not be made (a file in the way): there is nothing to remove
+        pass
 
 
 def _remove_stale_temporaries(path: Path) -> None:

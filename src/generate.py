@@ -10,10 +10,14 @@ from omegaconf import DictConfig
 
 from src.cli import command
 from src.data.store import ensure_split, load_split
+from src.errors import ConfigError
 
 
 def split_names(cfg: DictConfig) -> list[str]:
-    return list(cfg.data.splits) if cfg.splits == "all" else list(cfg.splits)
+    """``splits``: all, one split's name, or a list of names."""
+    if cfg.splits == "all":
+        return list(cfg.data.splits)
+    return [cfg.splits] if isinstance(cfg.splits, str) else list(cfg.splits)
 
 
 def summary_line(split: str, data, generated: bool) -> str:
@@ -34,9 +38,11 @@ def summary_line(split: str, data, generated: bool) -> str:
 
 @command("generate")
 def main(cfg: DictConfig) -> None:
+    if not isinstance(cfg.force, bool):
+        raise ConfigError(f"force={cfg.force!r} must be true or false")
     print(f"{cfg.data.name} ({cfg.scale.name} scale)")
     for split in split_names(cfg):
-        status = ensure_split(cfg.data, split, cfg.paths.data_dir, force=bool(cfg.force))
+        status = ensure_split(cfg.data, split, cfg.paths.data_dir, force=cfg.force)
         print(summary_line(split, load_split(cfg.data, split, cfg.paths.data_dir), status.generated))
 
 

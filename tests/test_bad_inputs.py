@@ -65,6 +65,8 @@ GENERATE_CONFIG_CASES = {
     "fractional elements": (["data.geometry.elements=2.5"], "data.geometry.elements=2.5 must be a positive integer"),
     "unstable step": (["data.solver.substep=0.01"], "data.solver.substep=0.01 s is above the stable limit"),
     "bad damping modes": (["data.damping.modes=[4,1]"], "data.damping.modes=[4, 1] must be two increasing"),
+    "force not a boolean": (["force=maybe"], "force='maybe' must be true or false"),
+    "unknown split": (["splits=tests"], "split 'tests' is not in data.splits"),
 }
 
 RUN_CONFIG_CASES = {
@@ -99,6 +101,14 @@ def test_bad_generation_config(case, world, monkeypatch, capsys):
     got, err = invoke(src.generate, ["scale=tiny", f"paths.data_dir={data}", *args], monkeypatch, capsys)
     assert got == 2 and message in err and err.strip().splitlines()[-1].startswith("error:")
     assert snapshot(root) == before
+
+
+def test_a_file_where_the_data_folder_should_be_is_one_line(monkeypatch, capsys, tmp_path):
+    in_the_way = tmp_path / "data"
+    in_the_way.write_text("not a folder")
+    got, err = invoke(src.generate, ["scale=tiny", f"paths.data_dir={in_the_way}", "splits=train"], monkeypatch, capsys)
+    assert got == 2 and f"{in_the_way}/elastic_beam/" in err and "cannot write (Not a directory)" in err
+    assert in_the_way.read_text() == "not a folder" and sorted(tmp_path.iterdir()) == [in_the_way]
 
 
 @pytest.mark.parametrize("case", sorted(RUN_CONFIG_CASES))
