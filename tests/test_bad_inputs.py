@@ -181,8 +181,10 @@ def test_the_report_names_a_damaged_rollout_file_and_an_unreadable_run(world, ca
         shutil.copytree(runs[name].parent.parent, tmp_path / "runs" / name, ignore=shutil.ignore_patterns("*.ckpt"))
     report = ["--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "out")]
     (tmp_path / "runs" / "baseline1" / "metrics.json").write_text("{not json")
-    src.report.main(report)  # the other run is reported; this one is listed
-    assert f"incomplete (unreadable metrics.json): {tmp_path / 'runs' / 'baseline1'}" in capsys.readouterr().out
+    src.report.main([*report, "--data-dir", str(tmp_path / "no_data")])  # the other run is reported, this one listed
+    out = capsys.readouterr().out
+    assert f"incomplete (unreadable metrics.json): {tmp_path / 'runs' / 'baseline1'}" in out
+    assert f"no snapshots or animation for {tmp_path / 'runs' / 'piers'}: its test data are not under" in out
     damaged = tmp_path / "runs" / "piers" / "rollouts.h5"
     damaged.write_bytes(b"not hdf5")
     with pytest.raises(SystemExit) as exit_info:

@@ -55,6 +55,7 @@ def load_geometry(run_dir: str, data_dir: str | None) -> Geometry | None:
     folder = data_dir or cfg.paths.data_dir
     split = str(cfg.get("eval", {}).get("split", "test"))
     if not split_path(cfg.data, split, folder).exists():
+        print(f"no snapshots or animation for {run_dir}: its {split} data are not under {folder} (--data-dir)")
         return None
     graph = graph_from_split(str(cfg.data.scene), load_split(cfg.data, split, folder))
     senders, receivers = graph.senders.numpy(), graph.receivers.numpy()
