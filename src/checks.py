@@ -13,10 +13,7 @@ def positive(node: Any, key: str, where: str, integer: bool = False) -> float:
 
 
 def positive_value(value: Any, label: str, integer: bool = False) -> float:
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0
-    if ok and integer:
-        ok = float(value).is_integer()
-    if not ok:
+    if not (_is_number(value, integer) and value > 0):
         kind = "a positive integer" if integer else "a positive number"
         raise ConfigError(f"{label}={value!r} must be {kind}")
     return int(value) if integer else float(value)
@@ -27,10 +24,7 @@ def non_negative(node: Any, key: str, where: str) -> float:
 
 
 def non_negative_value(value: Any, label: str, integer: bool = False) -> float:
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and value >= 0
-    if ok and integer:
-        ok = float(value).is_integer()
-    if not ok:
+    if not (_is_number(value, integer) and value >= 0):
         raise ConfigError(f"{label}={value!r} must be {'an integer' if integer else 'a number'} >= 0")
     return int(value) if integer else float(value)
 
@@ -38,12 +32,9 @@ def non_negative_value(value: Any, label: str, integer: bool = False) -> float:
 def positive_integers(value: Any, label: str) -> list[int]:
     """A non-empty list of positive integers."""
     values = list(value) if isinstance(value, Sequence) and not isinstance(value, str) else []
-    try:
-        if values:
-            return [int(positive_value(v, label, integer=True)) for v in values]
-    except ConfigError:
-        pass
-    raise ConfigError(f"{label}={value!r} must be a non-empty list of positive integers")
+    if not values or not all(_is_number(v, True) and v > 0 for v in values):
+        raise ConfigError(f"{label}={value!r} must be a non-empty list of positive integers")
+    return [int(v) for v in values]
 
 
 def one_of(value: Any, choices: Iterable[Any], where: str) -> Any:
@@ -63,3 +54,9 @@ def span(node: Any, key: str, where: str) -> tuple[float, float]:
     if not 0 < low <= high:
         raise ConfigError(f"{where}.{key}={[low, high]} must satisfy 0 < low <= high")
     return low, high
+
+
+def _is_number(value: Any, integer: bool) -> bool:
+    """An int or float (not a bool), whole if ``integer``."""
+    number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    return number and (not integer or float(value).is_integer())

@@ -54,7 +54,7 @@ def command(config_name: str) -> Callable[[Callable[[Any], T]], Callable[[], T |
             except CONFIG_ERRORS as exc:
                 _refuse(one_line(exc))
             finally:
-                del os.environ["HYDRA_FULL_ERROR"]
+                os.environ.pop("HYDRA_FULL_ERROR", None)
 
         return main
 
