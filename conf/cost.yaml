@@ -13,6 +13,7 @@ defaults:
 
 split: test              # the trajectories every method is scored on
 reference: finest        # the variant the solver's own errors are measured against
+timing_seconds: 3.0      # a variant's replay repeats until this much time is spent; the fastest counts
 # Each variant: `courant` replaces data.solver.courant (the substep as a fraction of the
 # stable limit; null keeps the data's), `mesh` scales every key of data.resolution (rounded,
 # at least 1). The explicit scheme cannot step much coarser than the data's substep (0.8 of

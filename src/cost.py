@@ -46,9 +46,13 @@ def variant_data(data: DictConfig, variant: DictConfig, name: str) -> DictConfig
     return out
 
 
-def solver_row(name: str, data: DictConfig, split: str, forcing: np.ndarray, points: np.ndarray) -> dict[str, Any]:
+def solver_row(
+    name: str, data: DictConfig, split: str, forcing: np.ndarray, points: np.ndarray, timing_seconds: float
+) -> dict[str, Any]:
     """Replay ``forcing`` on a variant's discretisation; displacements at the test mesh's
-    ``points``, the substep and the seconds per trajectory and data step."""
+    ``points``, the substep and the seconds per trajectory and data step: the fastest of
+    replays repeated until ``timing_seconds`` are spent, so that a cheap replay's figure is
+    not one slow spell of a shared machine (the replays give the same displacements)."""
     scene = scene_module(data.scene)
     plan = scene.plan_split(data, split)  # sets the solver up; integration is lazy and not used
     static = plan.static
@@ -61,15 +65,17 @@ def solver_row(name: str, data: DictConfig, split: str, forcing: np.ndarray, poi
         "nodes": len(static["reference_position"]),
         "substep_s": float(data.dt) / int(plan.attrs["substeps"]),
     }
-    begin = time.perf_counter()
-    try:
-        disp = np.concatenate([scene.respond(data, load[i : i + batch]) for i in range(0, len(load), batch)])
-    except SolverError as exc:
-        return row | {"displacement": None, "note": str(exc)}
-    seconds = time.perf_counter() - begin
+    seconds: list[float] = []
+    while not seconds or sum(seconds) < timing_seconds:
+        begin = time.perf_counter()
+        try:
+            disp = np.concatenate([scene.respond(data, load[i : i + batch]) for i in range(0, len(load), batch)])
+        except SolverError as exc:
+            return row | {"displacement": None, "note": str(exc)}
+        seconds.append(time.perf_counter() - begin)
     return row | {
         "displacement": np.einsum("pv,btvd->btpd", to_points, disp),
-        "seconds_per_step": seconds / (load.shape[0] * load.shape[1]),
+        "seconds_per_step": min(seconds) / (load.shape[0] * load.shape[1]),
         "note": "",
     }
 
@@ -120,8 +126,9 @@ def main(cfg: DictConfig) -> None:
     points = parametric_coordinates(test["reference_position"])
     models = model_rows(cfg)
     solver = {}
+    timing = positive(cfg, "timing_seconds", "cost")
     for name, variant in cfg.variants.items():
-        solver[name] = solver_row(name, variant_data(cfg.data, variant, name), split, forcing, points)
+        solver[name] = solver_row(name, variant_data(cfg.data, variant, name), split, forcing, points, timing)
         done = solver[name]
         log.info(f"solver {name}: " + (done["note"] or f"{done['seconds_per_step']:.3g} s per trajectory and step"))
     finest = solver[cfg.reference]["displacement"]

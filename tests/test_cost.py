@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import src.cost
 from src.cost import score, solver_row, variant_data
 from src.data.store import load_split
 from src.errors import ConfigError
@@ -76,7 +77,7 @@ def test_solver_variants_on_the_test_mesh_converge_to_the_finest(scene, tmp_path
     forcing = np.asarray(test[scene_module(cfg.data.scene).FORCING], dtype=np.float64)
     points = parametric_coordinates(test["reference_position"])
     rows = {
-        name: solver_row(name, variant_data(cfg.data, cfg.variants[name], name), "test", forcing, points)
+        name: solver_row(name, variant_data(cfg.data, cfg.variants[name], name), "test", forcing, points, 0.0)
         for name in ("finest", "data", "mesh_half")
     }
     scale = np.abs(test["displacement"]).max()
@@ -87,3 +88,18 @@ def test_solver_variants_on_the_test_mesh_converge_to_the_finest(scene, tmp_path
     errors = {n: score(r["displacement"], rows["finest"]["displacement"], [2], horizons, 10.0) for n, r in rows.items()}
     assert errors["finest"]["rollout_rmse"] == {"10": 0.0, "30": 0.0}
     assert 0 < errors["data"]["rollout_rmse"]["30"] < 0.1 * errors["mesh_half"]["rollout_rmse"]["30"]
+
+
+def test_a_variant_replays_until_its_timing_budget_is_spent_and_the_fastest_replay_counts(tmp_path, monkeypatch):
+    cfg = compose_config("cost", ["data=elastic_beam", "scale=tiny", f"paths.data_dir={tmp_path}"])
+    test = load_split(cfg.data, "test", tmp_path)
+    forcing = np.asarray(test["external_force"], dtype=np.float64)
+    points = parametric_coordinates(test["reference_position"])
+    beam = scene_module(cfg.data.scene)
+    replays, real = [], beam.respond
+    monkeypatch.setattr(beam, "respond", lambda *args: replays.append(1) or real(*args))
+    ticks = iter([0.0, 3.0, 3.0, 4.0, 4.0, 6.0])  # replays of 3, 1 and 2 s: the budget of 5 s is spent after three
+    monkeypatch.setattr(src.cost.time, "perf_counter", lambda: next(ticks))
+    row = solver_row("data", variant_data(cfg.data, cfg.variants["data"], "data"), "test", forcing, points, 5.0)
+    assert len(replays) == 3 * -(-len(forcing) // int(cfg.data.solver.batch))  # three replays of every batch
+    assert row["seconds_per_step"] == 1.0 / (forcing.shape[0] * forcing.shape[1])

@@ -178,7 +178,7 @@ def test_stability_rolls_every_table_model_out_on_every_stress_case(studies):
 
 def test_error_against_run_time_places_the_table_models_beside_the_solver_variants(studies):
     root, data, _ = studies
-    out = run("-m", "src.cost", "data=elastic_beam", "scale=tiny", f"paths.results_dir={root}",
+    out = run("-m", "src.cost", "data=elastic_beam", "scale=tiny", "timing_seconds=0.2", f"paths.results_dir={root}",
               f"paths.data_dir={data}")
     base = root / "elastic_beam" / "cost_tiny"
     table = pd.read_csv(base.with_suffix(".csv"), index_col="method")
