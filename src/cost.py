@@ -22,7 +22,7 @@ import numpy as np
 import torch
 from omegaconf import DictConfig, open_dict
 
-from src.checks import positive
+from src.checks import positive, positive_value
 from src.cli import command
 from src.data.store import load_split
 from src.errors import ConfigError, SolverError
@@ -126,7 +126,7 @@ def main(cfg: DictConfig) -> None:
     points = parametric_coordinates(test["reference_position"])
     models = model_rows(cfg)
     solver = {}
-    timing = positive(cfg, "timing_seconds", "cost")
+    timing = positive_value(cfg.get("timing_seconds"), "timing_seconds")
     for name, variant in cfg.variants.items():
         solver[name] = solver_row(name, variant_data(cfg.data, variant, name), split, forcing, points, timing)
         done = solver[name]

@@ -6,12 +6,14 @@ from __future__ import annotations
 import json
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator
+from typing import TYPE_CHECKING, Any, Iterator
 
 import h5py
 
 from src.errors import DataError
-from src.models.module import SimulatorModule
+
+if TYPE_CHECKING:
+    from src.models.module import SimulatorModule
 
 REPAIR = "rerun its run with overwrite=true"
 
@@ -25,6 +27,8 @@ def read_metrics(path: str | Path) -> dict[str, Any]:
 
 def load_trained(path: str | Path) -> SimulatorModule:
     """A run's trained module from its checkpoint, on the CPU, in evaluation mode."""
+    from src.models.module import SimulatorModule  # here: the reports read run files without Lightning
+
     try:
         return SimulatorModule.load_from_checkpoint(path, map_location="cpu").eval()
     except Exception as exc:  # noqa: BLE001 - whatever fails to load is not a usable checkpoint

@@ -14,7 +14,7 @@ from typing import Any, Callable, TypeVar
 import numpy as np
 from omegaconf import OmegaConf
 
-from src.checks import non_negative, one_of, positive
+from src.checks import non_negative, non_negative_value, one_of, positive
 from src.errors import ConfigError
 from src.physics.explicit import CentralDifference, Record, relax_to_equilibrium, simulate
 from src.physics.modal import choose_substep, natural_frequencies, rayleigh_coefficients, stable_step
@@ -44,9 +44,7 @@ def split_size(data: Any, split: str) -> SplitSize:
     if steps < 3:
         raise ConfigError(f"data.steps={steps} must be at least 3 (two history steps and a target)")
     batch = positive(data.solver, "batch", "data.solver", integer=True)
-    seed = spec.get("seed")
-    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        raise ConfigError(f"data.splits.{split}.seed={seed!r} must be an integer >= 0")
+    seed = non_negative_value(spec.get("seed"), f"data.splits.{split}.seed", integer=True)
     return SplitSize(trajectories, steps, batch, seed)
 
 
