@@ -29,12 +29,22 @@ def non_negative_value(value: Any, label: str, integer: bool = False) -> float:
     return int(value) if integer else float(value)
 
 
-def positive_integers(value: Any, label: str) -> list[int]:
-    """A non-empty list of positive integers."""
+def positive_integers(value: Any, label: str, count: int | None = None) -> list[int]:
+    """A non-empty list of positive integers, ``count`` of them where given."""
     values = list(value) if isinstance(value, Sequence) and not isinstance(value, str) else []
-    if not values or not all(_is_number(v, True) and v > 0 for v in values):
-        raise ConfigError(f"{label}={value!r} must be a non-empty list of positive integers")
+    length_ok = bool(values) if count is None else len(values) == count
+    if not length_ok or not all(_is_number(v, True) and v > 0 for v in values):
+        what = "a non-empty list of" if count is None else str(count)
+        raise ConfigError(f"{label}={value!r} must be {what} positive integers")
     return [int(v) for v in values]
+
+
+def below(node: Any, key: str, where: str, high: float) -> float:
+    """``node[key]`` as a number in ``[0, high)``."""
+    value = node.get(key)
+    if not (_is_number(value, False) and 0 <= value < high):
+        raise ConfigError(f"{where}.{key}={value!r} must be a number in [0, {high})")
+    return float(value)
 
 
 def one_of(value: Any, choices: Iterable[Any], where: str) -> Any:

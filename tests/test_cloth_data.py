@@ -79,10 +79,12 @@ def test_data_are_reproducible_and_independent_of_batching(tiny_cloth):
 @pytest.mark.parametrize(
     "override, message",
     [
-        ("data.geometry.cells=[0,4]", "data.geometry.cells=[0, 4] must be two positive integers"),
-        ("data.geometry.cells=[8]", "data.geometry.cells=[8] must be two positive integers"),
+        ("data.geometry.cells=[0,4]", "data.geometry.cells=[0, 4] must be 2 positive integers"),
+        ("data.geometry.cells=[8]", "data.geometry.cells=[8] must be 2 positive integers"),
         ("data.geometry.width=-1", "data.geometry.width=-1 must be a positive number"),
-        ("data.material.poisson=0.5", "data.material.poisson=0.5 must be below 0.5"),
+        ("data.material.poisson=0.5", "data.material.poisson=0.5 must be a number in [0, 0.5)"),
+        ("data.material.poisson=-0.1", "data.material.poisson=-0.1 must be a number in [0, 0.5)"),
+        ("data.geometry.cells=[4,2.5]", "data.geometry.cells=[4, 2.5] must be 2 positive integers"),
         ("data.material.stretch_stiffness=0", "data.material.stretch_stiffness=0 must be a positive number"),
         ("data.material.bending_stiffness=-1", "data.material.bending_stiffness=-1 must be a number >= 0"),
         ("data.damping.mass=-0.1", "data.damping.mass=-0.1 must be a number >= 0"),
