@@ -39,11 +39,11 @@ def positive_integers(value: Any, label: str, count: int | None = None) -> list[
     return [int(v) for v in values]
 
 
-def below(node: Any, key: str, where: str, high: float) -> float:
-    """``node[key]`` as a number in ``[0, high)``."""
+def within(node: Any, key: str, where: str, high: float, closed: bool = False) -> float:
+    """``node[key]`` as a number in ``[0, high)``, or ``[0, high]`` when ``closed``."""
     value = node.get(key)
-    if not (_is_number(value, False) and 0 <= value < high):
-        raise ConfigError(f"{where}.{key}={value!r} must be a number in [0, {high})")
+    if not (_is_number(value, False) and 0 <= value and (value <= high if closed else value < high)):
+        raise ConfigError(f"{where}.{key}={value!r} must be a number in [0, {high:g}{']' if closed else ')'}")
     return float(value)
 
 

@@ -13,7 +13,7 @@ from hydra.errors import HydraException
 from omegaconf.errors import OmegaConfBaseException
 
 from src import provenance
-from src.errors import HarnessError
+from src.errors import ConfigError, HarnessError
 
 T = TypeVar("T")
 
@@ -40,13 +40,27 @@ def command(config_name: str) -> Callable[[Callable[[Any], T]], Callable[[], T |
     sets that variable gets Hydra's full report as usual."""
 
     def wrap(task: Callable[[Any], T]) -> Callable[[], T | None]:
+        full_report = {"asked": False}
+
+        @functools.wraps(task)
+        def job(cfg: Any) -> T:
+            # Config errors met inside the task (a network's constructor refusing its
+            # arguments at instantiation) would otherwise come with Hydra's own line about the job.
+            try:
+                return task(cfg)
+            except CONFIG_ERRORS as exc:
+                if full_report["asked"]:
+                    raise
+                raise ConfigError(one_line(exc)) from None
+
         hydra_main = hydra.main(
             version_base="1.3", config_path=str(provenance.ROOT / "conf"), config_name=config_name
-        )(user_errors(task))
+        )(user_errors(job))
 
         @functools.wraps(task)
         def main() -> T | None:
-            if os.environ.get("HYDRA_FULL_ERROR"):
+            full_report["asked"] = bool(os.environ.get("HYDRA_FULL_ERROR"))
+            if full_report["asked"]:
                 return hydra_main()
             os.environ["HYDRA_FULL_ERROR"] = "1"  # Hydra raises its errors instead of printing them
             try:

@@ -27,11 +27,11 @@ from omegaconf import DictConfig, OmegaConf
 from src import provenance
 from src.atomic import write_text
 from src.checkpoint_io import AtomicCheckpointIO
-from src.checks import non_negative, non_negative_value, positive
+from src.checks import non_negative, non_negative_value, positive, within
 from src.cli import command
 from src.data.datamodule import TrajectoryDataModule
 from src.errors import ConfigError, UndefinedCombination
-from src.evaluate import check_eval, evaluate
+from src.evaluate import check_eval, check_horizons, evaluate
 from src.models.module import SimulatorModule
 from src.run_folder import read_metrics
 
@@ -64,7 +64,27 @@ def check_values(cfg: DictConfig) -> None:
     for key in ("lr_start", "lr_end"):
         positive(cfg.train, key, "train")
     non_negative(cfg.train, "gradient_clip", "train")
-    check_eval(cfg.eval)
+    check_model(cfg.model)
+    steps = OmegaConf.select(cfg, "data.steps", throw_on_missing=False)  # null: a file's own length (flag_simple)
+    if isinstance(steps, int):
+        check_horizons(cfg.eval, steps)
+    else:
+        check_eval(cfg.eval)
+
+
+NET_SIZES = ("hidden_size", "node_size", "latent", "width", "layers", "message_passing")  # those a network has
+
+
+def check_model(model: DictConfig) -> None:
+    """The network's sizes, the loss weights and the training noise."""
+    for key in NET_SIZES:
+        if key in model.net:
+            positive(model.net, key, "model.net", integer=True)
+    positive(model.loss, "acc_weight", "model.loss")
+    for key in ("force_weight", "stress_weight"):
+        non_negative(model.loss, key, "model.loss")
+    non_negative(model.noise, "std", "model.noise")
+    within(model.noise, "gamma", "model.noise", 1.0, closed=True)
 
 
 def signature(cfg: DictConfig, dm: TrajectoryDataModule) -> dict[str, Any]:

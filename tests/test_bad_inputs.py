@@ -90,6 +90,15 @@ RUN_CONFIG_CASES = {
     "zero horizon": (["eval.horizons=[0]"], "eval.horizons=[0] must be a non-empty list of positive integers"),
     "no horizons": (["eval.horizons=[]"], "eval.horizons=[] must be a non-empty list of positive integers"),
     "zero divergence factor": (["eval.divergence_factor=0"], "eval.divergence_factor=0 must be a positive"),
+    "start beyond the data": (["eval.starts=[500]"], "from eval.starts up to 500 need test trajectories of"),
+    "zero width": (["model.net.width=0"], "model.net.width=0 must be a positive integer"),
+    "zero latent": (["model=baseline1", "model.net.latent=0"], "model.net.latent=0 must be a positive integer"),
+    "negative layers": (["model.net.layers=-1"], "model.net.layers=-1 must be a positive integer"),
+    "no acceleration loss": (["model.loss.acc_weight=0"], "model.loss.acc_weight=0 must be a positive number"),
+    "negative force weight": (["model.loss.force_weight=-1"], "model.loss.force_weight=-1 must be a number >= 0"),
+    "negative noise": (["model.noise.std=-1"], "model.noise.std=-1 must be a number >= 0"),
+    "noise correction above one": (["model.noise.gamma=2"], "model.noise.gamma=2 must be a number in [0, 1]"),
+    "unknown network argument": (["+model.net.depth=3"], "unexpected keyword argument 'depth'"),
 }
 
 
@@ -119,6 +128,8 @@ def test_bad_run_config(case, world, monkeypatch, capsys, tmp_path):
     got, err = invoke(src.run, ["scale=tiny", f"paths.data_dir={data}", f"hydra.run.dir={tmp_path}", *args],
                       monkeypatch, capsys)
     assert got == 2 and message in err and err.strip().splitlines()[-1].startswith("error:")
+    assert "Error executing job" not in err  # Hydra's own second line
+    assert not list(tmp_path.rglob("*.ckpt"))  # refused before training
     assert snapshot(root) == before
 
 

@@ -9,7 +9,7 @@ from omegaconf import OmegaConf
 
 from src.errors import ConfigError
 from src.provenance import ROOT
-from src.run import check_combination
+from src.run import check_combination, check_values
 from tests.conftest import compose_config
 
 SCENES = sorted(p.stem for p in (ROOT / "conf" / "data").glob("*.yaml"))
@@ -25,11 +25,14 @@ def defined(model: str, ablation: str, scene_cfg) -> bool:
 
 
 @pytest.mark.parametrize("scene, scale", list(itertools.product(SCENES, SCALES)))
-def test_every_scene_and_scale_composes_for_generation_and_runs(scene, scale):
+def test_every_scene_and_scale_composes_for_generation_and_runs_and_passes_the_checks(scene, scale):
     for name, extra in (("generate", []), ("run", ["paths.output_dir=/x"])):
         cfg = compose_config(name, [f"data={scene}", f"scale={scale}", *extra])
         OmegaConf.to_container(cfg.data, resolve=True, throw_on_missing=True)
         assert cfg.data.name == scene and cfg.scale.name == scale
+    for model in MODELS:  # every model's budget, sizes and horizons at this scale pass the run's checks
+        overrides = [f"data={scene}", f"scale={scale}", f"model={model}", "paths.output_dir=/x"]
+        check_values(compose_config("run", overrides))
 
 
 @pytest.mark.parametrize("scene, model, ablation", list(itertools.product(SCENES, MODELS, ABLATIONS)))

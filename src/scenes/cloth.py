@@ -19,7 +19,7 @@ from typing import Any, Iterator
 import numpy as np
 from omegaconf import OmegaConf
 
-from src.checks import below, non_negative, positive, positive_integers, span
+from src.checks import non_negative, positive, positive_integers, span, within
 from src.data.h5 import Schema, SplitPlan
 from src.errors import ConfigError, SolverError
 from src.physics.cloth import DOFS, Air, ClothModel, drag_rate, energy_balance_error, grid_mesh, simulate
@@ -68,7 +68,7 @@ def build_model(data: Any) -> ClothModel:
     g, mat = data.geometry, data.material
     width, height = positive(g, "width", "data.geometry"), positive(g, "height", "data.geometry")
     counts = positive_integers(g.get("cells"), "data.geometry.cells", count=2)  # along width, along height
-    poisson = below(mat, "poisson", "data.material", 0.5)  # 0.5: incompressible, no plane-stress sheet
+    poisson = within(mat, "poisson", "data.material", 0.5)  # 0.5: incompressible, no plane-stress sheet
     mesh_pos, tri = grid_mesh(width, height, *counts)
     reference = np.stack([mesh_pos[:, 0], np.zeros(len(mesh_pos)), mesh_pos[:, 1]], axis=1)
     return ClothModel(

@@ -17,7 +17,7 @@ from typing import Any, Iterator
 import numpy as np
 from omegaconf import OmegaConf
 
-from src.checks import below, one_of, positive, span
+from src.checks import one_of, positive, span, within
 from src.data.h5 import Schema, SplitPlan
 from src.errors import ConfigError
 from src.physics.explicit import CentralDifference, energy_balance_error, simulate
@@ -54,7 +54,7 @@ def build_model(data: Any) -> ShellModel:
     length, width = positive(g, "length", "data.geometry"), positive(g, "width", "data.geometry")
     nx = positive(mesh, "length_divisions", "data.mesh", integer=True)
     ny = positive(mesh, "width_divisions", "data.mesh", integer=True)
-    nu = below(mat, "poissons_ratio", "data.material", 0.5)
+    nu = within(mat, "poissons_ratio", "data.material", 0.5)
     pos, cells = rectangle_mesh(length, width, nx, ny)
     clamp = CLAMPS[one_of(data.supports.clamped_edge, CLAMPS, "data.supports.clamped_edge")]
     clamped = np.zeros(pos.shape[0], dtype=bool)
