@@ -118,6 +118,9 @@ def main(cfg: DictConfig) -> None:
         raise ConfigError(f"data={cfg.data.name} has no solver to compare with (its trajectories are read from files)")
     if cfg.reference not in cfg.variants:
         raise ConfigError(f"reference={cfg.reference} is not one of variants ({', '.join(cfg.variants)})")
+    timing = positive_value(cfg.get("timing_seconds"), "timing_seconds")
+    positive_value(cfg.get("plot_horizons"), "plot_horizons", integer=True)
+    variants = {name: variant_data(cfg.data, variant, name) for name, variant in cfg.variants.items()}
     split = str(cfg.split)
     test = load_split(cfg.data, split, cfg.paths.data_dir)
     horizons, starts = check_horizons(cfg.eval, int(test.attrs["steps"]))
@@ -126,9 +129,8 @@ def main(cfg: DictConfig) -> None:
     points = parametric_coordinates(test["reference_position"])
     models = model_rows(cfg)
     solver = {}
-    timing = positive_value(cfg.get("timing_seconds"), "timing_seconds")
-    for name, variant in cfg.variants.items():
-        solver[name] = solver_row(name, variant_data(cfg.data, variant, name), split, forcing, points, timing)
+    for name, variant in variants.items():
+        solver[name] = solver_row(name, variant, split, forcing, points, timing)
         done = solver[name]
         log.info(f"solver {name}: " + (done["note"] or f"{done['seconds_per_step']:.3g} s per trajectory and step"))
     finest = solver[cfg.reference]["displacement"]

@@ -25,10 +25,12 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from src import provenance
 from src.atomic import write_text
+from src.checks import positive_value
 from src.cli import command
 from src.data.datamodule import Trajectories
 from src.data.store import load_split
 from src.errors import ConfigError, SolverError
+from src.evaluate import check_eval
 from src.graphs import graph_from_split, graph_module
 from src.metrics import divergence_step
 from src.models.module import SimulatorModule
@@ -76,7 +78,8 @@ def solver_cell(data_cfg: DictConfig, data_set) -> str:
 
 
 def stress_horizon(cfg: DictConfig) -> int:
-    return int(cfg.horizon_factor) * max(int(h) for h in cfg.eval.horizons)
+    factor = positive_value(cfg.get("horizon_factor"), "horizon_factor", integer=True)
+    return factor * max(check_eval(cfg.eval)[0])
 
 
 def run_case(cfg: DictConfig, name: str, case: DictConfig, models: dict[str, SimulatorModule]) -> dict[str, str]:
@@ -104,6 +107,7 @@ def run_case(cfg: DictConfig, name: str, case: DictConfig, models: dict[str, Sim
 
 @command("stability")
 def main(cfg: DictConfig) -> None:
+    stress_horizon(cfg)  # its values checked before any run is read
     runs = table_runs(cfg.paths.results_dir, cfg.data.name, cfg.scale.name)
     models = {
         run["row"]: load_trained(run["dir"] / "checkpoints" / run["best_checkpoint"])

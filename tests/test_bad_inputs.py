@@ -204,6 +204,24 @@ def test_the_report_names_a_damaged_rollout_file_and_an_unreadable_run(world, ca
     assert exit_info.value.code == 2 and len(err.splitlines()) == 1 and f"{damaged} is missing or damaged" in err
 
 
+COMMAND_VALUE_CASES = {  # refused before any run is read or any data made
+    "stability, zero horizon factor": (src.stability, ["horizon_factor=0"], "horizon_factor=0 must be a positive"),
+    "stability, zero horizon": (src.stability, ["eval.horizons=[0]"], "eval.horizons=[0] must be a non-empty"),
+    "cost, negative timing": (src.cost, ["timing_seconds=-1"], "timing_seconds=-1 must be a positive number"),
+    "cost, no plot panel": (src.cost, ["plot_horizons=0"], "plot_horizons=0 must be a positive integer"),
+    "cost, empty mesh": (src.cost, ["variants.mesh_half.mesh=0"], "variants.mesh_half.mesh=0 must be a positive"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(COMMAND_VALUE_CASES))
+def test_a_bad_value_of_cost_or_stability_is_refused_first(case, monkeypatch, capsys, tmp_path):
+    module, args, message = COMMAND_VALUE_CASES[case]
+    where = [f"paths.results_dir={tmp_path / 'results'}", f"paths.data_dir={tmp_path / 'data'}"]
+    got, err = invoke(module, ["scale=tiny", *where, *args], monkeypatch, capsys)
+    assert got == 2 and message in err and len(err.strip().splitlines()) == 1
+    assert not list(tmp_path.iterdir())
+
+
 RUN_FILE_CASES = {  # command, damaged file in the finished run -> what the one-line error names
     "cost, metrics": (src.cost, "metrics.json", "metrics.json is missing or damaged"),
     "stability, metrics": (src.stability, "metrics.json", "metrics.json is missing or damaged"),
