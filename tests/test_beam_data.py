@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -205,7 +206,8 @@ def test_bad_config_value_is_refused_naming_the_key(tiny_beam, override, message
     cfg = tiny_beam(override, scene=scene)
     with pytest.raises(ConfigError) as info:
         make(cfg)
-    assert message in str(info.value)
+    assert message in str(info.value) and "\n" not in str(info.value)
+    assert not list(Path(cfg.paths.data_dir).rglob("*"))  # nothing written, not even a folder
 
 
 def test_failed_generation_leaves_no_file_and_keeps_the_earlier_one(tiny_beam, monkeypatch):

@@ -104,7 +104,7 @@ def test_bad_config_value_is_refused_naming_the_key(tiny_cloth, override, messag
     with pytest.raises(ConfigError) as info:
         ensure_split(cfg.data, "train", cfg.paths.data_dir)
     assert message in str(info.value) and "\n" not in str(info.value)
-    assert not list(Path(cfg.paths.data_dir).rglob("*.h5"))  # nothing written
+    assert not list(Path(cfg.paths.data_dir).rglob("*"))  # nothing written, not even a folder
 
 
 def test_generate_command_makes_the_tiny_splits_and_reports_errors_in_one_line(tmp_path):

@@ -131,6 +131,7 @@ def plan_split(data: Any, split: str) -> SplitPlan:
     load_kind = one_of(data.splits[split].load, ("white_noise", "sine"), f"data.splits.{split}.load")
     beam = setup(data)
     model = beam.model
+    sample_loads(data, load_kind, size.seed, 0, 1, 2, model)  # check data.loads before the file is opened
 
     def chunks() -> Iterator[tuple[int, dict[str, np.ndarray]]]:
         for first in range(0, size.trajectories, size.batch):

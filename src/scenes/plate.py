@@ -117,6 +117,7 @@ def plan_split(data: Any, split: str) -> SplitPlan:
     load_kind = one_of(data.splits[split].load, ("white_noise",), f"data.splits.{split}.load")
     plate = setup(data)
     model = plate.model
+    sample_loads(data, size.seed, 0, 1, 2, model)  # check data.loads before the file is opened
 
     def chunks() -> Iterator[tuple[int, dict[str, np.ndarray]]]:
         for first in range(0, size.trajectories, size.batch):
