@@ -174,9 +174,11 @@ def untrained_model(defaults: list[str], overrides: list[str], device: torch.dev
     """A run config, its data module and an untrained model with the scene's statistics
     on ``device``: weights do not change what a step costs. ``cfg`` replaces the composed config."""
     from src.data.datamodule import TrajectoryDataModule
-    from src.run import build_module
+    from src.run import build_module, check_combination, check_values
 
     cfg = cfg or run_config(defaults, overrides)
+    check_combination(cfg)
+    check_values(cfg)
     dm = TrajectoryDataModule(
         cfg.data, cfg.paths.data_dir, int(cfg.model.window), int(cfg.train.stride), int(cfg.model.batch_size), ["test"]
     )
@@ -380,6 +382,8 @@ def bench_scaling(overrides: list[str], options: argparse.Namespace) -> pd.DataF
     horizon = options.steps
     base = run_config(["data=plate"], overrides).data
     scene = scene_module(base.scene)
+    if not hasattr(scene, "substep_cost"):
+        raise ConfigError(f"data={base.name}: scaling runs on the mesh scenes, whose solver times its substeps")
     reference = scene.build_model(base).reference
     dims = parametric_coordinates(reference).shape[1]  # nodes grow as the divisions to this power
     rows = []
@@ -495,7 +499,10 @@ def main(argv: list[str]) -> None:
     parser.add_argument("overrides", nargs="*", help="Hydra overrides such as data=elastic_beam")
     options = parser.parse_intermixed_args(argv)
     fn, filename = BENCHES[options.bench]
-    rows = fn(options.overrides, options)
+    try:
+        rows = fn(options.overrides, options)
+    except CONFIG_ERRORS as exc:  # a network refusing its arguments when instantiated
+        raise ConfigError(one_line(exc)) from None
     print(f"written to {record(filename, rows, options.results)}")
     print(f"summary: {write_bench_summary(options.results / 'bench')}")
 

@@ -111,15 +111,19 @@ def test_flops_are_counted_from_dense_products_only():
 
 
 @pytest.mark.parametrize(
-    "override, message",
+    "bench, override, message",
     [
-        ("model=baseline3", "Could not find 'model/baseline3' Available options in 'model': baseline1 piers"),
-        ("data.youngs=1", "Could not override 'data.youngs'"),
+        ("rollout", "model=baseline3", "Could not find 'model/baseline3' Available options in 'model': baseline1"),
+        ("rollout", "data.youngs=1", "Could not override 'data.youngs'"),
+        ("train", "model.net.width=0", "model.net.width=0 must be a positive integer"),
+        ("train", "+model.net.depth=3", "unexpected keyword argument 'depth'"),
+        ("scaling", "data=elastic_beam", "data=elastic_beam: scaling runs on the mesh scenes"),
     ],
 )
-def test_a_bad_override_is_one_line_and_writes_nothing(tmp_path, override, message):
+def test_a_bad_override_is_one_line_and_writes_nothing(tmp_path, bench, override, message):
     out = tmp_path / "results"
-    done = subprocess.run([sys.executable, "-m", "src.bench", "rollout", override, "--results", str(out)],
+    tiny = ["scale=tiny", f"paths.data_dir={tmp_path / 'data'}"]  # where a case gets as far as the data
+    done = subprocess.run([sys.executable, "-m", "src.bench", bench, override, *tiny, "--results", str(out)],
                           cwd=ROOT, capture_output=True, text=True)
     lines = done.stderr.strip().splitlines()
     assert done.returncode == 2 and len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0]
