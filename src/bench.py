@@ -400,8 +400,9 @@ def bench_scaling(overrides: list[str], options: argparse.Namespace) -> pd.DataF
             for model in options.models:
                 cfg = run_config([f"data={base.name}", f"model={model}"],
                                  [*overrides, *mesh, *splits, f"paths.data_dir={scratch}"])
-                with open_dict(cfg):
+                with open_dict(cfg):  # trajectories only as long as the timed steps need
                     cfg.data.steps = max(horizon, int(cfg.model.window)) + 3
+                    cfg.eval.horizons = [horizon]
                 synthetic_splits(cfg.data, scratch)
                 cfg, dm, module = untrained_model([], [], options.device, cfg)
                 train = train_step_timing(module, dm, 1, options.repeats)
