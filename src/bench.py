@@ -37,7 +37,7 @@ from torch.utils._python_dispatch import TorchDispatchMode
 
 from src import provenance
 from src.atomic import write_text
-from src.cli import CONFIG_ERRORS, one_line, user_errors
+from src.cli import CONFIG_ERRORS, one_line, positive_int, user_errors
 from src.data.store import ensure_split
 from src.errors import ConfigError
 from src.reports.bench import read_bench_csv, write_bench_summary
@@ -470,14 +470,6 @@ def record(name: str, rows: pd.DataFrame, results_dir: Path) -> Path:
         rows = pd.concat([old[keep], rows], ignore_index=True)
     write_text(path, rows.to_csv(index=False))
     return path
-
-
-def positive_int(text: str) -> int:
-    """An option's positive integer; argparse names the option and this type if it fails."""
-    value = int(text)
-    if value < 1:
-        raise ValueError(text)
-    return value
 
 
 def positive_ints(text: str) -> list[int]:

@@ -84,6 +84,22 @@ def one_line(exc: BaseException) -> str:
     return " ".join(" ".join(parts).split("Config search path")[0].split())
 
 
+def positive_int(text: str) -> int:
+    """An option's positive integer; argparse names the option and this type if it fails."""
+    value = int(text)
+    if value < 1:
+        raise ValueError(text)
+    return value
+
+
+def fraction(text: str) -> float:
+    """An option's number in (0, 1]."""
+    value = float(text)
+    if not 0 < value <= 1:
+        raise ValueError(text)
+    return value
+
+
 def _refuse(message: str) -> None:
     print(f"error: {message}", file=sys.stderr)
     sys.exit(2)

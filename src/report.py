@@ -15,7 +15,7 @@ import argparse
 from pathlib import Path
 
 from src import provenance
-from src.cli import user_errors
+from src.cli import fraction, positive_int, user_errors
 from src.errors import DataError
 from src.reports.bench import write_bench_summary
 from src.reports.figures import write_figures
@@ -31,9 +31,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--runs", type=Path, default=provenance.ROOT / "results" / "runs")
     parser.add_argument("--out", type=Path, default=provenance.ROOT / "results")
     parser.add_argument("--data-dir", default=None, help="where the runs' data sets are (default: each run's own)")
-    parser.add_argument("--vibration-active", type=float, default=0.1,
+    parser.add_argument("--vibration-active", type=fraction, default=0.1,
                         help="vibration errors count signals moving with at least this x the largest RMS")
-    parser.add_argument("--psd-bands", type=int, default=3, help="frequency bands of the spectral-power error")
+    parser.add_argument("--psd-bands", type=positive_int, default=3, help="frequency bands of the spectral-power error")
     args = parser.parse_args(argv)
     df, incomplete = collect(args.runs)
     if df.empty:

@@ -222,6 +222,17 @@ def test_a_bad_value_of_cost_or_stability_is_refused_first(case, monkeypatch, ca
     assert not list(tmp_path.iterdir())
 
 
+@pytest.mark.parametrize("option, value, kind", [("--vibration-active", "0", "fraction"),
+                                                 ("--vibration-active", "1.5", "fraction"),
+                                                 ("--psd-bands", "0", "positive_int")])
+def test_a_bad_report_option_is_refused_before_anything_is_written(option, value, kind, capsys, tmp_path):
+    with pytest.raises(SystemExit) as exit_info:
+        src.report.main([option, value, "--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and f"argument {option}: invalid {kind} value: '{value}'" in err
+    assert not list(tmp_path.iterdir())
+
+
 RUN_FILE_CASES = {  # command, damaged file in the finished run -> what the one-line error names
     "cost, metrics": (src.cost, "metrics.json", "metrics.json is missing or damaged"),
     "stability, metrics": (src.stability, "metrics.json", "metrics.json is missing or damaged"),
