@@ -1,11 +1,15 @@
-"""Shared fixtures: configs composed exactly as the entry points compose them."""
+"""Shared fixtures: configs composed exactly as the entry points compose them, and the
+entry points run in-process."""
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
+from types import ModuleType
 
 import pytest
 from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig, open_dict
 
 from src.provenance import ROOT
@@ -16,6 +20,19 @@ def compose_config(
 ) -> DictConfig:
     with initialize_config_dir(str(ROOT / "conf"), version_base="1.3"):
         return compose(name, overrides=overrides or [], return_hydra_config=return_hydra_config)
+
+
+def invoke(module: ModuleType, argv: list[str], monkeypatch, capsys) -> tuple[int, str]:
+    """``python -m MODULE ARGV`` run in this process (no interpreter to start): its exit
+    status and stderr."""
+    GlobalHydra.instance().clear()
+    monkeypatch.setattr(sys, "argv", [module.__name__, *argv])
+    try:
+        module.main()
+        code = 0
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else 1
+    return code, capsys.readouterr().err
 
 
 @pytest.fixture

@@ -5,11 +5,9 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import sys
 from pathlib import Path
 
 import pytest
-from hydra.core.global_hydra import GlobalHydra
 from hydra.errors import MissingConfigException
 
 import src.cost
@@ -19,19 +17,8 @@ import src.run
 import src.stability
 from src.data.store import ensure_split
 from src.run import train_and_evaluate
-from tests.conftest import compose_config
+from tests.conftest import compose_config, invoke
 from tests.test_beam_data import BAD_FILES
-
-
-def invoke(module, argv, monkeypatch, capsys) -> tuple[int, str]:
-    GlobalHydra.instance().clear()
-    monkeypatch.setattr(sys, "argv", [module.__name__, *argv])
-    try:
-        module.main()
-        code = 0
-    except SystemExit as exc:
-        code = exc.code if isinstance(exc.code, int) else 1
-    return code, capsys.readouterr().err
 
 
 def snapshot(*folders):

@@ -3,7 +3,6 @@ moves are checked on the meta device, which holds shapes but no values."""
 
 from __future__ import annotations
 
-import subprocess
 import sys
 
 import pytest
@@ -11,8 +10,8 @@ import torch
 
 from src.bench import untrained_model
 from src.data.datamodule import Trajectories
-from src.provenance import ROOT
 from src.rollout import on_module_device
+from tests.test_bench import refused
 
 META = torch.device("meta")
 
@@ -54,13 +53,10 @@ def test_predictions_run_on_the_module_device_and_return_where_the_data_are():
     ("tpu", "run on cpu or cuda"),
     ("cuda:x", "run on cpu or cuda"),
 ])
-def test_the_benchmarks_refuse_a_device_they_cannot_use(tmp_path, device, message):
-    done = subprocess.run(
-        [sys.executable, "-m", "src.bench", "train", "--device", device, "--results", str(tmp_path)],
-        cwd=ROOT, capture_output=True, text=True,
-    )
-    assert done.returncode == 2 and f"--device {device}" in done.stderr and message in done.stderr
-    assert len(done.stderr.strip().splitlines()) == 1 and not (tmp_path / "bench").exists()
+def test_the_benchmarks_refuse_a_device_they_cannot_use(tmp_path, capsys, device, message):
+    err = refused(["train", "--device", device, "--results", str(tmp_path)], capsys)
+    assert f"--device {device}" in err and message in err
+    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "bench").exists()
 
 
 def test_batches_run_in_groups_only_on_the_cpu(tmp_path):

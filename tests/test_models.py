@@ -77,14 +77,18 @@ def _needs_kernel() -> None:
         (1, torch.float64, 1e-12, 6),
         (1, torch.float32, 1e-5, 6),
         (7, torch.float32, 1e-5, 6),
-        (7, torch.float32, 1e-5, 17),
+        (7, torch.float32, 1e-5, 8),
+        # 17 channels: the kernel's build for a state this wide takes minutes at -O3 on an
+        # AVX2 CPU (a few seconds for 6-8), so it runs with `pytest -m slow`
+        pytest.param(7, torch.float32, 1e-5, 17, marks=pytest.mark.slow),
     ],
-    ids=["torch-step", "fused-step", "fused-sequence", "fused-sequence-wide"],
+    ids=["torch-step", "fused-step", "fused-sequence", "fused-sequence-8", "fused-sequence-wide"],
 )
 def test_the_edge_gru_matches_the_library_gru_in_values_and_gradients(steps, dtype, tol, hidden):
     """In float64 a step runs as EdgeGRU's torch operations (longer sequences go to the
     library itself), in float32 as its C kernel (50 rows: three full blocks of 16 and a
-    partial one; 17 channels move as one transposed chunk of 16 and one lane by lane)."""
+    partial one; the gates of 6 or 8 channels, 18 or 24 wide, and a state of 17 channels
+    move as one transposed chunk of 16 and the rest lane by lane)."""
     from src.models.gru import EdgeGRU
 
     if dtype == torch.float32:

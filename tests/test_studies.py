@@ -5,17 +5,21 @@ values win over a sweep's own; the report draws every figure from the saved runs
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 
 import pandas as pd
 import pytest
 from hydra.types import RunMode
 
+import src.cost
+import src.run
 from src.provenance import ROOT
 from src.reports.studies import format_study, summarise_study
 from src.reports.tables import REFERENCE
-from tests.conftest import compose_config
+from tests.conftest import compose_config, invoke
 
 SWEEPS = sorted(p.stem for p in (ROOT / "conf" / "sweeps").glob("*.yaml"))
 STUDIES = {  # study -> (scene, number of settings at the tiny scale)
@@ -28,20 +32,31 @@ STUDIES = {  # study -> (scene, number of settings at the tiny scale)
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
-def run(*args: str, cwd=ROOT) -> subprocess.CompletedProcess:
-    result = subprocess.run([sys.executable, *args], cwd=cwd, capture_output=True, text=True, timeout=600)
+def run(*args: str, cwd=ROOT, env=None) -> subprocess.CompletedProcess:
+    result = subprocess.run([sys.executable, *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr[-3000:]
     return result
 
 
 @pytest.fixture(scope="module")
 def studies(tmp_path_factory):
-    """Every study and a two-seed table run at the tiny scale, then the report."""
+    """Every study and a two-seed table run at the tiny scale, then the report. The
+    multiruns write disjoint run folders (a study's own, the seeds' the table's) and
+    data files atomically, so they run as two one-thread chains side by side: each is
+    mostly start-up, which one core serves as well as two."""
     root, data = tmp_path_factory.mktemp("studies"), tmp_path_factory.mktemp("data")
-    common = ["scale=tiny", f"paths.results_dir={root}", f"paths.data_dir={data}"]
-    for study in STUDIES:
-        run("-m", "src.run", f"sweeps={study}", *common)
-    run("-m", "src.run", "sweeps=seeds", "model=baseline1", *common)
+    common = ["scale=tiny", f"paths.results_dir={root}", f"paths.data_dir={data}", "threads=1"]
+    multiruns = [["-m", "src.run", f"sweeps={study}", *common] for study in STUDIES]
+    multiruns.append(["-m", "src.run", "sweeps=seeds", "model=baseline1", *common])
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+
+    def chain(commands: list[list[str]]) -> None:
+        for args in commands:
+            run(*args, env=env)
+
+    with ThreadPoolExecutor(2) as pool:
+        for done in [pool.submit(chain, multiruns[i::2]) for i in range(2)]:
+            done.result()
     report = run("-m", "src.report", "--runs", str(root / "runs"), "--out", str(root / "out"))
     return root, data, report.stdout
 
@@ -151,15 +166,12 @@ def test_a_command_line_value_wins_over_the_sweeps_own(studies, tmp_path):
     assert [p.parent.parent.name for p in runs] == ["train.piers.window=7"]
 
 
-def test_unknown_eval_split_is_refused_naming_the_key(studies, tmp_path):
+def test_unknown_eval_split_is_refused_naming_the_key(studies, tmp_path, monkeypatch, capsys):
     _, data, _ = studies
-    result = subprocess.run(
-        [sys.executable, "-m", "src.run", "data=plate", "eval.split=sine", "scale=tiny",
-         f"paths.results_dir={tmp_path}", f"paths.data_dir={data}"],
-        cwd=ROOT, capture_output=True, text=True, timeout=300,
-    )
-    assert result.returncode == 2
-    assert "eval.split=sine: data=plate has the held-out splits test" in result.stderr.strip().splitlines()[-1]
+    code, err = invoke(src.run, ["data=plate", "eval.split=sine", "scale=tiny", f"paths.results_dir={tmp_path}",
+                                 f"paths.data_dir={data}"], monkeypatch, capsys)
+    assert code == 2
+    assert "eval.split=sine: data=plate has the held-out splits test" in err.strip().splitlines()[-1]
 
 
 def test_stability_rolls_every_table_model_out_on_every_stress_case(studies):
@@ -192,12 +204,11 @@ def test_error_against_run_time_places_the_table_models_beside_the_solver_varian
     assert "| Solver: mesh_half" in base.with_suffix(".md").read_text() and "command: `python -m src.cost" in out.stdout
 
 
-def test_error_against_run_time_needs_a_solver(studies):
-    root, data, _ = studies
-    done = subprocess.run([sys.executable, "-m", "src.cost", "data=flag_simple", "scale=tiny",
-                           f"paths.results_dir={root}"], cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert done.returncode == 2
-    assert "data=flag_simple has no solver to compare with" in done.stderr.strip().splitlines()[-1]
+def test_error_against_run_time_needs_a_solver(studies, monkeypatch, capsys):
+    root, _, _ = studies
+    code, err = invoke(src.cost, ["data=flag_simple", "scale=tiny", f"paths.results_dir={root}"], monkeypatch, capsys)
+    assert code == 2
+    assert "data=flag_simple has no solver to compare with" in err.strip().splitlines()[-1]
 
 
 def test_a_stress_case_scales_lists_and_scalars_and_names_an_unknown_key():
