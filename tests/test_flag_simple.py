@@ -6,10 +6,12 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
 
+import h5py
 import numpy as np
 import pytest
 from omegaconf import open_dict
@@ -199,6 +201,20 @@ def test_split_converts_and_reads_back_exactly(tmp_path, flag_cfg):
     assert a["dt"] == DT and a["dofs"] == ["x", "y", "z"] and a["node_types"] == {"normal": 9, "handle": 3}
     assert a["meta"] == flag_meta() and a["source_file"] == "train.tfrecord"
     assert a["source_dir"] == str(tmp_path.resolve() / "flag") and "unit areal density" in a["mass_rule"]
+
+
+@pytest.mark.parametrize("field, value, message", [
+    ("cells", 12, "field 'cells' indexes node 0..12, but there are 12"),
+    ("boundary", 2, "field 'boundary' must hold only 0 and 1"),
+])
+def test_a_converted_file_with_broken_topology_is_refused(tmp_path, flag_cfg, field, value, message):
+    """The converted file is read with the mesh scenes' rules, as the generated cloth's."""
+    cfg = flag_cfg(write_flag_set(tmp_path / "flag"))
+    path = ensure_split(cfg.data, "train", cfg.paths.data_dir).path
+    with h5py.File(path, "r+") as f:
+        f[field][0, 0] = value
+    with pytest.raises(DataError, match=re.escape(message)):
+        load_split(cfg.data, "train", cfg.paths.data_dir)
 
 
 def test_trajectories_null_takes_every_record_and_steps_cut_the_frames(tmp_path, flag_cfg):

@@ -25,6 +25,7 @@ from src.errors import ConfigError, SolverError
 from src.physics.cloth import DOFS, Air, ClothModel, drag_rate, energy_balance_error, grid_mesh, simulate
 from src.physics.explicit import CentralDifference
 from src.physics.modal import choose_substep, highest_frequency, stable_step
+from src.scenes.mesh_fields import MESH_SCHEMA
 from src.scenes.structure import cached_setup, split_size
 
 # Bump when the solver's output for an unchanged config changes: cached data is keyed on it.
@@ -33,15 +34,7 @@ VERSION = 1
 FORCING = "wind"  # the recorded field that drives a trajectory (see ``respond``)
 
 SCHEMA: Schema = {
-    "reference_position": (("node", 3), "float64"),
-    "mesh_pos": (("node", 2), "float64"),
-    "cells": (("cell", 3), "int64", "index:node"),
-    "node_type": (("node",), "int64"),
-    "boundary": (("node", 3), "uint8", "flag"),
-    "mass": (("node", 3), "float64"),
-    "displacement": (("trajectory", "time", "node", 3), "float64"),
-    "velocity": (("trajectory", "time", "node", 3), "float32"),
-    "acceleration": (("trajectory", "time", "node", 3), "float32"),
+    **MESH_SCHEMA,
     "wind": (("trajectory", "time", 3), "float32"),
 }
 

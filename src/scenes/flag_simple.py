@@ -30,6 +30,7 @@ from src.checks import positive_value
 from src.data.h5 import Schema, SplitPlan
 from src.data.tfrecord import Feature, decode, index_records, read_payload
 from src.errors import ConfigError, DataError
+from src.scenes.mesh_fields import MESH_SCHEMA
 
 # Bump when the conversion's output for unchanged source files changes: cached data is keyed on it.
 VERSION = 1
@@ -38,17 +39,7 @@ DOFS = ("x", "y", "z")
 NODE_TYPES = ("normal", "obstacle", "airfoil", "handle", "inflow", "outflow", "wall_boundary")
 NORMAL = 0
 
-SCHEMA: Schema = {
-    "reference_position": (("node", 3), "float64"),
-    "mesh_pos": (("node", 2), "float64"),
-    "cells": (("cell", 3), "int64"),
-    "node_type": (("node",), "int64"),
-    "boundary": (("node", 3), "uint8"),
-    "mass": (("node", 3), "float64"),
-    "displacement": (("trajectory", "time", "node", 3), "float64"),
-    "velocity": (("trajectory", "time", "node", 3), "float32"),
-    "acceleration": (("trajectory", "time", "node", 3), "float32"),
-}
+SCHEMA: Schema = MESH_SCHEMA  # the fields our generated cloth writes, without its wind
 
 # FLAGSIMPLE's fields: meta.json type, the dims after the node (or cell) count, integer or float.
 FIELDS = {

@@ -23,6 +23,7 @@ from src.errors import ConfigError
 from src.physics.explicit import CentralDifference, energy_balance_error, simulate
 from src.physics.modal import choose_substep, highest_frequency
 from src.physics.shell import DOFS, NODE_CLAMPED, NODE_NORMAL, ShellModel, rectangle_mesh
+from src.scenes.mesh_fields import MESH_SCHEMA
 from src.scenes.structure import StructureSetup, cached_setup, response, split_size, structure_setup
 
 # Bump when the solver's output for an unchanged config changes: cached data is keyed on it.
@@ -31,15 +32,7 @@ VERSION = 1
 FORCING = "external_force"  # the recorded field that drives a trajectory (see ``respond``)
 
 SCHEMA: Schema = {
-    "reference_position": (("node", 3), "float64"),
-    "mesh_pos": (("node", 2), "float64"),
-    "cells": (("cell", 3), "int64", "index:node"),
-    "node_type": (("node",), "int64"),
-    "boundary": (("node", 3), "uint8", "flag"),
-    "mass": (("node", 3), "float64"),
-    "displacement": (("trajectory", "time", "node", 3), "float64"),
-    "velocity": (("trajectory", "time", "node", 3), "float32"),
-    "acceleration": (("trajectory", "time", "node", 3), "float32"),
+    **MESH_SCHEMA,
     "external_force": (("trajectory", "time", "node", 3), "float32"),
     "stress": (("trajectory", "time", "node"), "float32"),  # von Mises, Pa
     "load_scale": (("trajectory",), "float64"),  # std of the nodal forces, N
