@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import tempfile
 import time
 from collections import Counter
@@ -477,7 +476,7 @@ def positive_ints(text: str) -> list[int]:
 
 
 @user_errors
-def main(argv: list[str]) -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m src.bench", description="benchmarks; see the module docstring")
     parser.add_argument("bench", choices=sorted(BENCHES))
     parser.add_argument("--iterations", type=positive_int, default=20, help="timed training iterations (train)")
@@ -501,4 +500,4 @@ def main(argv: list[str]) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    main()

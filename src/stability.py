@@ -82,8 +82,9 @@ def stress_horizon(cfg: DictConfig) -> int:
     return factor * max(check_eval(cfg.eval)[0])
 
 
-def run_case(cfg: DictConfig, name: str, case: DictConfig, models: dict[str, SimulatorModule]) -> dict[str, str]:
-    horizon = stress_horizon(cfg)
+def run_case(
+    cfg: DictConfig, name: str, case: DictConfig, models: dict[str, SimulatorModule], horizon: int
+) -> dict[str, str]:
     data_cfg = stressed(cfg.data, case, name, horizon + 3)
     try:
         data_set = load_split(data_cfg, str(cfg.split), cfg.paths.data_dir)
@@ -107,19 +108,18 @@ def run_case(cfg: DictConfig, name: str, case: DictConfig, models: dict[str, Sim
 
 @command("stability")
 def main(cfg: DictConfig) -> None:
-    stress_horizon(cfg)  # its values checked before any run is read
+    horizon = stress_horizon(cfg)  # its values checked before any run is read
     runs = table_runs(cfg.paths.results_dir, cfg.data.name, cfg.scale.name)
     models = {
         run["row"]: load_trained(run["dir"] / "checkpoints" / run["best_checkpoint"])
         for run in runs
     }
-    table = pd.DataFrame({name: run_case(cfg, name, case, models) for name, case in cfg.cases.items()})
+    table = pd.DataFrame({name: run_case(cfg, name, case, models, horizon) for name, case in cfg.cases.items()})
     table.index.name = "Model"
     scale = str(cfg.scale.name)
     stem = "stability" if scale == "default" else f"stability_{scale}"
     base = Path(cfg.paths.results_dir) / str(cfg.data.name) / stem
     write_text(base.with_suffix(".csv"), table.to_csv())
-    horizon = stress_horizon(cfg)
     changes = "; ".join(f"{n}: {OmegaConf.to_container(c)}" for n, c in cfg.cases.items())
     lines = [
         f"# Stability under stress cases: {cfg.data.name} ({scale} scale)",

@@ -9,10 +9,10 @@ import sys
 
 import pandas as pd
 import pytest
-from hydra.core.global_hydra import GlobalHydra
 
 import src.bench
 from src.provenance import ROOT, allocator
+from tests.conftest import invoke
 
 
 def bench(out, *args: str) -> subprocess.CompletedProcess:
@@ -22,16 +22,6 @@ def bench(out, *args: str) -> subprocess.CompletedProcess:
     )
     assert done.returncode == 0, done.stderr[-2000:]
     return done
-
-
-def refused(argv: list[str], capsys) -> str:
-    """The stderr of ``python -m src.bench ARGV``, run in this process (no interpreter to
-    start), which must end with status 2."""
-    GlobalHydra.instance().clear()
-    with pytest.raises(SystemExit) as exit_:
-        src.bench.main(argv)
-    assert exit_.value.code == 2
-    return capsys.readouterr().err
 
 
 def test_train_benchmark_reports_throughput_against_the_matmul_peak(tmp_path):
@@ -132,17 +122,19 @@ def test_flops_are_counted_from_dense_products_only():
         ("scaling", "data=elastic_beam", "data=elastic_beam: scaling runs on the mesh scenes"),
     ],
 )
-def test_a_bad_override_is_one_line_and_writes_nothing(tmp_path, capsys, bench, override, message):
+def test_a_bad_override_is_one_line_and_writes_nothing(tmp_path, monkeypatch, capsys, bench, override, message):
     out = tmp_path / "results"
     tiny = ["scale=tiny", f"paths.data_dir={tmp_path / 'data'}"]  # where a case gets as far as the data
-    lines = refused([bench, override, *tiny, "--results", str(out)], capsys).splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0]
+    code, err = invoke(src.bench, [bench, override, *tiny, "--results", str(out)], monkeypatch, capsys)
+    lines = err.splitlines()
+    assert code == 2 and len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0]
     assert not out.exists()
 
 
 @pytest.mark.parametrize("option", [["train", "--iterations", "0"], ["scaling", "--nodes", "100,0"]])
-def test_a_count_option_below_one_is_refused_naming_it(tmp_path, capsys, option):
-    assert f"argument {option[1]}: invalid positive_int" in refused([*option, "--results", str(tmp_path)], capsys)
+def test_a_count_option_below_one_is_refused_naming_it(tmp_path, monkeypatch, capsys, option):
+    code, err = invoke(src.bench, [*option, "--results", str(tmp_path)], monkeypatch, capsys)
+    assert code == 2 and f"argument {option[1]}: invalid positive_int" in err
     assert not list(tmp_path.iterdir())
 
 

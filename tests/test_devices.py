@@ -8,10 +8,11 @@ import sys
 import pytest
 import torch
 
+import src.bench
 from src.bench import untrained_model
 from src.data.datamodule import Trajectories
 from src.rollout import on_module_device
-from tests.test_bench import refused
+from tests.conftest import invoke
 
 META = torch.device("meta")
 
@@ -53,9 +54,9 @@ def test_predictions_run_on_the_module_device_and_return_where_the_data_are():
     ("tpu", "run on cpu or cuda"),
     ("cuda:x", "run on cpu or cuda"),
 ])
-def test_the_benchmarks_refuse_a_device_they_cannot_use(tmp_path, capsys, device, message):
-    err = refused(["train", "--device", device, "--results", str(tmp_path)], capsys)
-    assert f"--device {device}" in err and message in err
+def test_the_benchmarks_refuse_a_device_they_cannot_use(tmp_path, monkeypatch, capsys, device, message):
+    code, err = invoke(src.bench, ["train", "--device", device, "--results", str(tmp_path)], monkeypatch, capsys)
+    assert code == 2 and f"--device {device}" in err and message in err
     assert len(err.strip().splitlines()) == 1 and not (tmp_path / "bench").exists()
 
 
