@@ -30,7 +30,7 @@ results: $(STAMP)
 	$(PY) -m src.report
 
 test: $(STAMP)
-	$(PY) -m pytest -q -m "not slow"
+	$(PY) -m pytest -q
 
 bench: $(STAMP)
 	$(PY) -m src.bench generate data=elastic_beam scale=paper

@@ -10,7 +10,10 @@
  * so that all arithmetic runs across rows in SIMD registers, and a block of rows goes
  * through all its time steps before the next; HIDDEN is fixed at compile time, so the
  * small matrix-vector products unroll. The forward pass keeps r, z, n and gh_n for the
- * backward pass: 4H x LANES floats per block and step.
+ * backward pass: 4H x LANES floats per block and step. LANES is one register of floats
+ * (fused_gru.py: 16 with AVX-512, else 8): a wider vector type is split into several
+ * registers, and on AVX2 its 16-lane shuffles and lane inserts cost several times the
+ * arithmetic.
  */
 #include <stdint.h>
 #include <string.h>
@@ -20,9 +23,6 @@
 #endif
 #if CHUNK_ROWS % LANES
 #error "CHUNK_ROWS must be a multiple of LANES: the saved state is indexed by whole blocks"
-#endif
-#if LANES != 16
-#error "compile with -DLANES=16: the register transposes are written for 16 lanes"
 #endif
 #define H HIDDEN
 #define G (3 * H)
@@ -55,6 +55,7 @@ static inline vf exp_lanes(vf x)
 
 static inline vf sigmoid(vf x) { return 1.0f / (1.0f + exp_lanes(-x)); }
 
+#if LANES == 16
 /* m[i] = column i of the 16 x 16 matrix whose rows were m[0..15]: four rounds, each
  * swapping one bit of the row index with the same bit of the lane index. */
 static inline void transpose16(vf *m)
@@ -79,29 +80,38 @@ static inline void transpose16(vf *m)
                 m[i + bit] = __builtin_shuffle(a, c, high[round]);
             }
 }
+#endif
 
 /* Rows [r0, r0 + count) of a strided (rows, width) array as width lane vectors,
- * missing lanes 0, and back. Whole blocks move 16 channels at a time as row vectors
- * and one transpose (shuffles in registers); the rest lane by lane. */
+ * missing lanes 0, and back. With 16 lanes (AVX-512, where a two-register shuffle is
+ * one instruction) whole blocks move 16 channels at a time as row vectors and one
+ * transpose in registers; the rest goes through a scratch array in memory, written a
+ * float at a time and read as whole vectors (inserting the floats into a vector
+ * register one by one chains each insert to the last). */
 static inline void load_block(const float *src, int64_t stride, int64_t r0, int count, int width, vf *block)
 {
     int c = 0;
+#if LANES == 16
     if (count == LANES)
         for (; c + LANES <= width; c += LANES) {
             for (int l = 0; l < LANES; l++)
                 block[c + l] = *(const vf_unaligned *)(src + (r0 + l) * stride + c);
             transpose16(block + c);
         }
-    for (; c < width; c++) {
-        block[c] = splat(0.0f);
-        for (int l = 0; l < count; l++)
-            block[c][l] = src[(r0 + l) * stride + c];
-    }
+#endif
+    if (c == width)
+        return;
+    float lanes[width - c][LANES] __attribute__((aligned(sizeof(vf))));
+    for (int l = 0; l < LANES; l++)
+        for (int k = c; k < width; k++)
+            lanes[k - c][l] = l < count ? src[(r0 + l) * stride + k] : 0.0f;
+    memcpy(block + c, lanes, sizeof lanes);
 }
 
 static inline void store_block(const vf *block, int64_t r0, int count, int width, int64_t stride, float *dst)
 {
     int c = 0;
+#if LANES == 16
     if (count == LANES)
         for (; c + LANES <= width; c += LANES) {
             vf rows[LANES];
@@ -110,6 +120,7 @@ static inline void store_block(const vf *block, int64_t r0, int count, int width
             for (int l = 0; l < LANES; l++)
                 *(vf_unaligned *)(dst + (r0 + l) * stride + c) = rows[l];
         }
+#endif
     for (int l = 0; l < count; l++)
         for (int k = c; k < width; k++)
             dst[(r0 + l) * stride + k] = block[k][l];

@@ -12,16 +12,18 @@ rows a step takes about a fifth of the time, forward and backward. On a graph
 gathers each edge's end-node gate shares and sums the new states at the receivers,
 which the sparse products of ``EdgeIndex`` otherwise do as separate passes.
 
-The rows are split into units that write disjoint outputs (whole graphs; chunks of
-``CHUNK_ROWS`` rows), run on torch's ``torch.get_num_threads()`` threads where torch's
-OpenMP runtime can be shared (``_openmp_flags``). Each unit sums its own weight
-gradients and the units' sums are added in order, so results are bitwise the same on
-any number of threads. Two threads take the plate's edge step from 125 to 75 us
-forward and from 235 to 150 us backward.
+The rows go through the kernel in blocks of one SIMD register's worth of floats (16
+rows with AVX-512, 8 with AVX2: the lanes). They are split into units that write
+disjoint outputs (whole graphs; chunks of ``CHUNK_BLOCKS`` blocks), run on torch's
+``torch.get_num_threads()`` threads where torch's OpenMP runtime can be shared
+(``_openmp_flags``). Each unit sums its own weight gradients and the units' sums are
+added in order, so results are bitwise the same on any number of threads. Two threads
+take the plate's edge step from 125 to 75 us forward and from 235 to 150 us backward
+(Intel Xeon, AVX-512), or 114 and 121 us on an AMD EPYC with AVX2.
 
 The kernel is compiled here on first use, once per hidden size, with the C compiler of
 the machine (``$CC``, else ``cc``) for its own CPU, into a per-user folder of the
-system's temporary directory (compiling takes about a second), keyed by the source,
+system's temporary directory (compiling takes seconds), keyed by the source,
 compiler, flags and the CPU's instruction set. Without a compiler, or
 for tensors it does not cover (not float32 on the CPU), callers get ``None`` from
 ``library`` and use torch's operations; ``tests/test_models.py`` checks the two against
@@ -31,6 +33,7 @@ each other in values and gradients.
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import functools
 import hashlib
 import logging
@@ -47,8 +50,7 @@ from src.provenance import mapped_files
 log = logging.getLogger(__name__)
 
 SOURCE = Path(__file__).with_suffix(".c")
-LANES = 16  # rows per block: one AVX-512 register of floats (two AVX2 registers)
-CHUNK_ROWS = 8 * LANES  # rows per unit of work of the sequence kernels, run by one thread
+CHUNK_BLOCKS = 8  # blocks of rows per unit of work of the sequence kernels, run by one thread
 FLAGS = ["-O3", "-march=native", "-std=gnu11", "-shared", "-fPIC"]
 SAVED_PER_ROW = 4  # r, z, n and the candidate's hidden share, per hidden channel
 
@@ -61,24 +63,47 @@ KERNELS = [  # entry points of fused_gru.c: name, integer arguments, then pointe
 ]
 
 
+@dataclasses.dataclass(frozen=True)
+class Kernel:
+    """A build of ``fused_gru.c``: its entry points and the rows it takes per block."""
+
+    lib: ctypes.CDLL
+    lanes: int
+
+    @property
+    def chunk_rows(self) -> int:
+        return CHUNK_BLOCKS * self.lanes
+
+    def blocks(self, rows: int) -> int:
+        return -(-rows // self.lanes)
+
+
 @functools.cache
-def library(hidden: int) -> ctypes.CDLL | None:
+def library(hidden: int, lanes: int | None = None) -> Kernel | None:
     """The kernel compiled for ``hidden`` channels, or None (with one warning) where it
-    cannot be built."""
+    cannot be built; ``lanes`` rows per block, by default one register of floats of this
+    CPU (``register_lanes``)."""
     try:
-        lib = ctypes.CDLL(str(_build(hidden)))
+        path, lanes = _build(hidden, lanes)
+        lib = ctypes.CDLL(str(path))
     except (OSError, RuntimeError) as exc:
         log.warning(f"{SOURCE.name} not built ({exc}): the GRU steps run as torch operations")
         return None
     for name, counts, pointers in KERNELS:
         getattr(lib, name).argtypes = [_count] * counts + [_pointer] * pointers
         getattr(lib, name).restype = None
-    return lib
+    return Kernel(lib, lanes)
 
 
-def _build(hidden: int) -> Path:
-    """The shared library for ``hidden``, compiled unless a build of the same source,
-    compiler and flags is already there."""
+def register_lanes(macros: str) -> int:
+    """Floats in one SIMD register of the CPU whose compiler's predefined ``macros`` are
+    given: 16 with AVX-512, else 8 (AVX2; elsewhere the compiler splits the vectors)."""
+    return 16 if "__AVX512F__" in macros else 8
+
+
+def _build(hidden: int, lanes: int | None) -> tuple[Path, int]:
+    """The shared library for ``hidden`` and its lanes, compiled unless a build of the
+    same source, compiler and flags is already there."""
     compiler = shutil.which(os.environ.get("CC", "cc"))
     if compiler is None:
         raise RuntimeError(f"no C compiler: {os.environ.get('CC', 'cc')} is not on the PATH")
@@ -87,10 +112,12 @@ def _build(hidden: int) -> Path:
     # name it, so a temporary folder shared between machines never serves a foreign build.
     macros = [compiler, "-march=native", "-dM", "-E", "-x", "c", os.devnull]
     cpu = subprocess.run(macros, capture_output=True, text=True).stdout
-    flags = [*FLAGS, *_openmp_flags(cpu), f"-DHIDDEN={hidden}", f"-DLANES={LANES}", f"-DCHUNK_ROWS={CHUNK_ROWS}"]
+    lanes = lanes or register_lanes(cpu)
+    sizes = [f"-DHIDDEN={hidden}", f"-DLANES={lanes}", f"-DCHUNK_ROWS={CHUNK_BLOCKS * lanes}"]
+    flags = [*FLAGS, *_openmp_flags(cpu), *sizes]
     key = hashlib.sha256("\n".join([SOURCE.read_text(), compiler, version, cpu, *flags]).encode()).hexdigest()[:16]
     folder = Path(tempfile.gettempdir()) / f"piers-kernels-{os.getuid()}"
-    target = folder / f"fused_gru_{hidden}_{key}.so"
+    target = folder / f"fused_gru_{hidden}x{lanes}_{key}.so"
     if not target.exists():
         folder.mkdir(parents=True, exist_ok=True)
         partial = folder / f".{target.name}.{os.getpid()}"  # renamed whole: parallel builds never see half a file
@@ -99,7 +126,7 @@ def _build(hidden: int) -> Path:
             partial.unlink(missing_ok=True)
             raise RuntimeError(f"{Path(compiler).name} failed: " + (built.stderr.strip().splitlines() or ["?"])[0])
         os.replace(partial, target)
-    return target
+    return target, lanes
 
 
 def _openmp_flags(macros: str) -> list[str]:
@@ -124,11 +151,17 @@ def _address(t: torch.Tensor | None) -> int | None:
     return None if t is None else t.data_ptr()
 
 
-def _forward(lib: ctypes.CDLL, gates, h0, weight, bias, keep: bool) -> tuple[torch.Tensor, torch.Tensor | None]:
+def _saved(kernel: Kernel, like: torch.Tensor, blocks: int, steps: int) -> torch.Tensor:
+    """What the forward pass keeps for the backward one: per block of rows and step,
+    ``SAVED_PER_ROW`` lane vectors per hidden channel of ``like``."""
+    return like.new_empty(blocks * steps * kernel.lanes * SAVED_PER_ROW * like.shape[-1])
+
+
+def _forward(kernel: Kernel, gates, h0, weight, bias, keep: bool) -> tuple[torch.Tensor, torch.Tensor | None]:
     rows, steps, hidden = gates.shape[0], gates.shape[1], h0.shape[-1]
     out = h0.new_empty(rows, steps, hidden)
-    saved = h0.new_empty(-(-rows // LANES) * steps * LANES * SAVED_PER_ROW * hidden) if keep else None
-    lib.gru_forward(torch.get_num_threads(), rows, steps, *map(_address, (gates, h0, weight, bias, out, saved)))
+    saved = _saved(kernel, h0, kernel.blocks(rows), steps) if keep else None
+    kernel.lib.gru_forward(torch.get_num_threads(), rows, steps, *map(_address, (gates, h0, weight, bias, out, saved)))
     return out, saved
 
 
@@ -139,9 +172,9 @@ def _unit_grads(weight: torch.Tensor, units: int) -> torch.Tensor:
 
 class _Sequence(torch.autograd.Function):
     @staticmethod
-    def forward(ctx, lib, gates, h0, weight, bias):
-        out, saved = _forward(lib, gates, h0, weight, bias, keep=True)
-        ctx.lib = lib
+    def forward(ctx, kernel, gates, h0, weight, bias):
+        out, saved = _forward(kernel, gates, h0, weight, bias, keep=True)
+        ctx.kernel = kernel
         ctx.save_for_backward(h0, out, weight, saved)
         return out
 
@@ -152,37 +185,37 @@ class _Sequence(torch.autograd.Function):
         grad = grad.contiguous()
         d_gates = out.new_empty(*out.shape[:-1], weight.shape[0])
         d_h0, d_weight, d_bias = torch.empty_like(h0), torch.empty_like(weight), weight.new_empty(weight.shape[0])
-        scratch = _unit_grads(weight, -(-out.shape[0] // CHUNK_ROWS))
+        scratch = _unit_grads(weight, -(-out.shape[0] // ctx.kernel.chunk_rows))
         addresses = map(_address, (grad, h0, out, weight, saved, d_gates, d_h0, d_weight, d_bias, scratch))
-        ctx.lib.gru_backward(torch.get_num_threads(), out.shape[0], out.shape[1], *addresses)
+        ctx.kernel.lib.gru_backward(torch.get_num_threads(), out.shape[0], out.shape[1], *addresses)
         return None, d_gates, d_h0, d_weight, d_bias
 
 
 def sequence(
-    lib: ctypes.CDLL, gates: torch.Tensor, h0: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor
+    kernel: Kernel, gates: torch.Tensor, h0: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor
 ) -> torch.Tensor:
     """Every step's state ``(R, T, H)`` from the input's share of the gates ``(R, T, 3H)``
     (bias included), the start ``h0 (R, H)``, the hidden weights ``(3H, H)`` and bias."""
     gates, h0, weight, bias = (t.contiguous() for t in (gates, h0, weight, bias))
     if torch.is_grad_enabled() and any(t.requires_grad for t in (gates, h0, weight, bias)):
-        return _Sequence.apply(lib, gates, h0, weight, bias)
-    return _forward(lib, gates, h0, weight, bias, keep=False)[0]
+        return _Sequence.apply(kernel, gates, h0, weight, bias)
+    return _forward(kernel, gates, h0, weight, bias, keep=False)[0]
 
 
-def _edge_forward(lib, edges, edge_gates, ends, h, weight, bias, keep: bool):
+def _edge_forward(kernel: Kernel, edges, edge_gates, ends, h, weight, bias, keep: bool):
     graphs, n_edges = h.shape[0], h.shape[1]
     out, summed = torch.empty_like(h), h.new_empty(graphs, edges.n_nodes, h.shape[-1])
-    saved = h.new_empty(graphs * -(-n_edges // LANES) * LANES * SAVED_PER_ROW * h.shape[-1]) if keep else None
+    saved = _saved(kernel, h, graphs * kernel.blocks(n_edges), 1) if keep else None  # each graph starts a block
     tensors = (edges.senders, edges.receivers, edge_gates, ends, h, weight, bias, out, summed, saved)
-    lib.gru_edge_forward(torch.get_num_threads(), graphs, n_edges, edges.n_nodes, *map(_address, tensors))
+    kernel.lib.gru_edge_forward(torch.get_num_threads(), graphs, n_edges, edges.n_nodes, *map(_address, tensors))
     return out, summed, saved
 
 
 class _EdgeStep(torch.autograd.Function):
     @staticmethod
-    def forward(ctx, lib, edges, edge_gates, ends, h, weight, bias):
-        out, summed, saved = _edge_forward(lib, edges, edge_gates, ends, h, weight, bias, keep=True)
-        ctx.lib, ctx.edges = lib, edges
+    def forward(ctx, kernel, edges, edge_gates, ends, h, weight, bias):
+        out, summed, saved = _edge_forward(kernel, edges, edge_gates, ends, h, weight, bias, keep=True)
+        ctx.kernel, ctx.edges = kernel, edges
         ctx.save_for_backward(h, weight, saved)
         return out, summed
 
@@ -202,16 +235,16 @@ class _EdgeStep(torch.autograd.Function):
         outputs = (d_edge_gates, d_ends, d_h, d_weight, d_bias)
         scratch = _unit_grads(weight, h.shape[0])  # named: a tensor only the map's tuple held would be freed
         addresses = map(_address, (*tensors, *outputs, scratch))  # when the map is exhausted, before the call
-        ctx.lib.gru_edge_backward(torch.get_num_threads(), h.shape[0], h.shape[1], edges.n_nodes, *addresses)
+        ctx.kernel.lib.gru_edge_backward(torch.get_num_threads(), h.shape[0], h.shape[1], edges.n_nodes, *addresses)
         return None, None, *outputs
 
 
-def edge_step(lib: ctypes.CDLL, edges, edge_gates, ends, h, weight, bias) -> tuple[torch.Tensor, torch.Tensor]:
+def edge_step(kernel: Kernel, edges, edge_gates, ends, h, weight, bias) -> tuple[torch.Tensor, torch.Tensor]:
     """One step on a graph's directed edges ``edges`` (an ``EdgeIndex``) for ``B`` graphs:
     the new states ``(B, E, H)`` and their sums at the receivers ``(B, N, H)``, the gate
     share of each edge being its own ``edge_gates (B, E, 3H)`` plus its sender's and its
     receiver's from ``ends (B, N, 2, 3H)`` (``EdgeIndex.from_ends``)."""
     edge_gates, ends, h, weight, bias = (t.contiguous() for t in (edge_gates, ends, h, weight, bias))
     if torch.is_grad_enabled() and any(t.requires_grad for t in (edge_gates, ends, h, weight, bias)):
-        return _EdgeStep.apply(lib, edges, edge_gates, ends, h, weight, bias)
-    return _edge_forward(lib, edges, edge_gates, ends, h, weight, bias, keep=False)[:2]
+        return _EdgeStep.apply(kernel, edges, edge_gates, ends, h, weight, bias)
+    return _edge_forward(kernel, edges, edge_gates, ends, h, weight, bias, keep=False)[:2]

@@ -31,22 +31,22 @@ class EdgeGRU(nn.GRU):
     def forward(self, x: torch.Tensor, h0: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """``x (R, T, input)``, ``h0 (1, R, hidden)`` -> every step's state ``(R, T, hidden)``
         and the last ``(1, R, hidden)``, as ``torch.nn.GRU``."""
-        lib = self._kernel(x, h0)
-        if lib is None and x.shape[1] != 1:
+        kernel = self._kernel(x, h0)
+        if kernel is None and x.shape[1] != 1:
             return super().forward(x, h0)
         gates = torch.addmm(self.bias_ih_l0, x.flatten(0, 1), self.weight_ih_l0.t()).unflatten(0, x.shape[:2])
-        out = self._fused(lib, gates, h0[0]) if lib is not None else self.torch_cell(gates[:, 0], h0[0])[:, None]
+        out = self._fused(kernel, gates, h0[0]) if kernel is not None else self.torch_cell(gates[:, 0], h0[0])[:, None]
         return out, out[:, -1][None]
 
     def cell(self, input_gates: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
         """One step from the input's share of the gates, ``x W_ih^T + b_ih (..., 3 hidden)``,
         and the state ``h (..., hidden)``: callers that build the input share from parts
         (Piers projects node states before gathering them to edges) skip the concatenation."""
-        lib = self._kernel(input_gates, h)
-        if lib is None or input_gates.shape[:-1] != h.shape[:-1]:
+        kernel = self._kernel(input_gates, h)
+        if kernel is None or input_gates.shape[:-1] != h.shape[:-1]:
             return self.torch_cell(input_gates, h)
         rows = h.numel() // self.hidden_size
-        return self._fused(lib, input_gates.reshape(rows, 1, -1), h.reshape(rows, -1)).view_as(h)
+        return self._fused(kernel, input_gates.reshape(rows, 1, -1), h.reshape(rows, -1)).view_as(h)
 
     def edge_step(
         self, edge_gates: torch.Tensor, ends: torch.Tensor, h: torch.Tensor, edges: EdgeIndex
@@ -54,18 +54,18 @@ class EdgeGRU(nn.GRU):
         """``cell`` on graph edges whose gate share is their own ``edge_gates (B, E, 3
         hidden)`` plus their end nodes' ``ends (B, N, 2, 3 hidden)`` (``EdgeIndex.from_ends``):
         the new states ``h (B, E, hidden)`` and their sums at the receivers ``(B, N, hidden)``."""
-        lib = self._kernel(edge_gates, ends, h)
-        if lib is None or h.dim() != 3 or edge_gates.shape[:-1] != h.shape[:-1]:
+        kernel = self._kernel(edge_gates, ends, h)
+        if kernel is None or h.dim() != 3 or edge_gates.shape[:-1] != h.shape[:-1]:
             new = self.cell(edge_gates + edges.from_ends(ends), h)
             return new, edges.aggregate(new)
-        return fused_gru.edge_step(lib, edges, edge_gates, ends, h, self.weight_hh_l0, self.bias_hh_l0)
+        return fused_gru.edge_step(kernel, edges, edge_gates, ends, h, self.weight_hh_l0, self.bias_hh_l0)
 
-    def _kernel(self, *tensors: torch.Tensor):
+    def _kernel(self, *tensors: torch.Tensor) -> fused_gru.Kernel | None:
         covered = self.fused and fused_gru.covers(*tensors, self.weight_hh_l0)
         return fused_gru.library(self.hidden_size) if covered else None
 
-    def _fused(self, lib, gates: torch.Tensor, h0: torch.Tensor) -> torch.Tensor:
-        return fused_gru.sequence(lib, gates, h0, self.weight_hh_l0, self.bias_hh_l0)
+    def _fused(self, kernel: fused_gru.Kernel, gates: torch.Tensor, h0: torch.Tensor) -> torch.Tensor:
+        return fused_gru.sequence(kernel, gates, h0, self.weight_hh_l0, self.bias_hh_l0)
 
     def torch_cell(self, input_gates: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
         """``cell`` as torch operations: on any device and dtype, and the fused kernel's reference."""
