@@ -96,8 +96,8 @@ def lanes(request, monkeypatch) -> int:
 def test_the_edge_gru_matches_the_library_gru_in_values_and_gradients(steps, dtype, tol, hidden):
     """In float64 a step runs as EdgeGRU's torch operations (longer sequences go to the
     library itself), in float32 as its C kernel for this CPU's lanes (50 rows: full
-    blocks and a partial one; with 16 lanes the gates of 6 or 8 channels, 18 or 24 wide,
-    and a state of 17 channels move as one transposed chunk of 16 and the rest through
+    blocks and a partial one; the gates of 6 or 8 channels, 18 or 24 wide, and a state
+    of 17 channels move as transposed chunks of one block's width and the rest through
     scratch memory). The 16-lane build of 17 channels takes 1-2 minutes on an AVX2 CPU,
     so the other lane width is checked at 6 channels (``lanes``)."""
     if dtype == torch.float32:

@@ -55,25 +55,32 @@ static inline vf exp_lanes(vf x)
 
 static inline vf sigmoid(vf x) { return 1.0f / (1.0f + exp_lanes(-x)); }
 
+/* m[i] = column i of the LANES x LANES matrix whose rows were m[0..LANES-1]: one round
+ * per bit of the row index, each swapping that bit with the same bit of the lane index. */
 #if LANES == 16
-/* m[i] = column i of the 16 x 16 matrix whose rows were m[0..15]: four rounds, each
- * swapping one bit of the row index with the same bit of the lane index. */
-static inline void transpose16(vf *m)
+#define ROUNDS 4
+static const vi low[ROUNDS] = {
+    {0, 1, 2, 3, 4, 5, 6, 7, 16, 17, 18, 19, 20, 21, 22, 23},
+    {0, 1, 2, 3, 16, 17, 18, 19, 8, 9, 10, 11, 24, 25, 26, 27},
+    {0, 1, 16, 17, 4, 5, 20, 21, 8, 9, 24, 25, 12, 13, 28, 29},
+    {0, 16, 2, 18, 4, 20, 6, 22, 8, 24, 10, 26, 12, 28, 14, 30},
+};
+static const vi high[ROUNDS] = {
+    {8, 9, 10, 11, 12, 13, 14, 15, 24, 25, 26, 27, 28, 29, 30, 31},
+    {4, 5, 6, 7, 20, 21, 22, 23, 12, 13, 14, 15, 28, 29, 30, 31},
+    {2, 3, 18, 19, 6, 7, 22, 23, 10, 11, 26, 27, 14, 15, 30, 31},
+    {1, 17, 3, 19, 5, 21, 7, 23, 9, 25, 11, 27, 13, 29, 15, 31},
+};
+#elif LANES == 8
+#define ROUNDS 3
+static const vi low[ROUNDS] = {{0, 1, 2, 3, 8, 9, 10, 11}, {0, 1, 8, 9, 4, 5, 12, 13}, {0, 8, 2, 10, 4, 12, 6, 14}};
+static const vi high[ROUNDS] = {{4, 5, 6, 7, 12, 13, 14, 15}, {2, 3, 10, 11, 6, 7, 14, 15}, {1, 9, 3, 11, 5, 13, 7, 15}};
+#endif
+#ifdef ROUNDS
+static inline void transpose(vf *m)
 {
-    static const vi low[4] = {
-        {0, 1, 2, 3, 4, 5, 6, 7, 16, 17, 18, 19, 20, 21, 22, 23},
-        {0, 1, 2, 3, 16, 17, 18, 19, 8, 9, 10, 11, 24, 25, 26, 27},
-        {0, 1, 16, 17, 4, 5, 20, 21, 8, 9, 24, 25, 12, 13, 28, 29},
-        {0, 16, 2, 18, 4, 20, 6, 22, 8, 24, 10, 26, 12, 28, 14, 30},
-    };
-    static const vi high[4] = {
-        {8, 9, 10, 11, 12, 13, 14, 15, 24, 25, 26, 27, 28, 29, 30, 31},
-        {4, 5, 6, 7, 20, 21, 22, 23, 12, 13, 14, 15, 28, 29, 30, 31},
-        {2, 3, 18, 19, 6, 7, 22, 23, 10, 11, 26, 27, 14, 15, 30, 31},
-        {1, 17, 3, 19, 5, 21, 7, 23, 9, 25, 11, 27, 13, 29, 15, 31},
-    };
-    for (int round = 0, bit = 8; round < 4; round++, bit /= 2)
-        for (int i = 0; i < 16; i++)
+    for (int round = 0, bit = LANES / 2; round < ROUNDS; round++, bit /= 2)
+        for (int i = 0; i < LANES; i++)
             if (!(i & bit)) {
                 vf a = m[i], c = m[i + bit];
                 m[i] = __builtin_shuffle(a, c, low[round]);
@@ -83,20 +90,19 @@ static inline void transpose16(vf *m)
 #endif
 
 /* Rows [r0, r0 + count) of a strided (rows, width) array as width lane vectors,
- * missing lanes 0, and back. With 16 lanes (AVX-512, where a two-register shuffle is
- * one instruction) whole blocks move 16 channels at a time as row vectors and one
- * transpose in registers; the rest goes through a scratch array in memory, written a
- * float at a time and read as whole vectors (inserting the floats into a vector
- * register one by one chains each insert to the last). */
+ * missing lanes 0, and back. Whole blocks move LANES channels at a time as row vectors
+ * and one transpose in registers; the rest goes through a scratch array in memory,
+ * written a float at a time and read as whole vectors (inserting the floats into a
+ * vector register one by one chains each insert to the last). */
 static inline void load_block(const float *src, int64_t stride, int64_t r0, int count, int width, vf *block)
 {
     int c = 0;
-#if LANES == 16
+#ifdef ROUNDS
     if (count == LANES)
         for (; c + LANES <= width; c += LANES) {
             for (int l = 0; l < LANES; l++)
                 block[c + l] = *(const vf_unaligned *)(src + (r0 + l) * stride + c);
-            transpose16(block + c);
+            transpose(block + c);
         }
 #endif
     if (c == width)
@@ -111,12 +117,12 @@ static inline void load_block(const float *src, int64_t stride, int64_t r0, int 
 static inline void store_block(const vf *block, int64_t r0, int count, int width, int64_t stride, float *dst)
 {
     int c = 0;
-#if LANES == 16
+#ifdef ROUNDS
     if (count == LANES)
         for (; c + LANES <= width; c += LANES) {
             vf rows[LANES];
             memcpy(rows, block + c, sizeof rows);
-            transpose16(rows);
+            transpose(rows);
             for (int l = 0; l < LANES; l++)
                 *(vf_unaligned *)(dst + (r0 + l) * stride + c) = rows[l];
         }
