@@ -73,8 +73,8 @@ def _needs_kernel() -> None:
 
 @pytest.fixture(params=[8, 16], ids=["8-lanes", "16-lanes"])
 def lanes(request, monkeypatch) -> int:
-    """The kernel built for blocks of 8 rows (AVX2) or 16 (AVX-512, with its register
-    transposes), whichever this CPU would pick: both are checked on any x86 CPU."""
+    """The kernel built for blocks of 8 rows (AVX2) or 16 (AVX-512), whichever this CPU
+    would pick: both widths, with their register transposes, are checked on any x86 CPU."""
     from src.models import fused_gru
 
     build = fused_gru.library

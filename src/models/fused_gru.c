@@ -18,12 +18,10 @@
 #include <stdint.h>
 #include <string.h>
 
-#if !defined(HIDDEN) || !defined(LANES) || !defined(CHUNK_ROWS)
-#error "compile with -DHIDDEN=<hidden size> -DLANES=<rows per block> -DCHUNK_ROWS=<rows per unit of work>"
+#if !defined(HIDDEN) || !defined(LANES) || !defined(CHUNK_BLOCKS)
+#error "compile with -DHIDDEN=<hidden size> -DLANES=<rows per block> -DCHUNK_BLOCKS=<blocks per unit of work>"
 #endif
-#if CHUNK_ROWS % LANES
-#error "CHUNK_ROWS must be a multiple of LANES: the saved state is indexed by whole blocks"
-#endif
+#define CHUNK_ROWS (CHUNK_BLOCKS * LANES) /* whole blocks: the saved state is indexed by block */
 #define H HIDDEN
 #define G (3 * H)
 #define SAVED (4 * H)

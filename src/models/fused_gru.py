@@ -113,7 +113,7 @@ def _build(hidden: int, lanes: int | None) -> tuple[Path, int]:
     macros = [compiler, "-march=native", "-dM", "-E", "-x", "c", os.devnull]
     cpu = subprocess.run(macros, capture_output=True, text=True).stdout
     lanes = lanes or register_lanes(cpu)
-    sizes = [f"-DHIDDEN={hidden}", f"-DLANES={lanes}", f"-DCHUNK_ROWS={CHUNK_BLOCKS * lanes}"]
+    sizes = [f"-DHIDDEN={hidden}", f"-DLANES={lanes}", f"-DCHUNK_BLOCKS={CHUNK_BLOCKS}"]
     flags = [*FLAGS, *_openmp_flags(cpu), *sizes]
     key = hashlib.sha256("\n".join([SOURCE.read_text(), compiler, version, cpu, *flags]).encode()).hexdigest()[:16]
     folder = Path(tempfile.gettempdir()) / f"piers-kernels-{os.getuid()}"
