@@ -29,8 +29,10 @@ results: $(STAMP)
 		$(PY) -m src.stability data=$$d && $(PY) -m src.cost data=$$d || exit 1; done
 	$(PY) -m src.report
 
+# One worker per core (pytest-xdist); a test file stays on one worker, so the fixtures a
+# file shares are built once.
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto --dist loadfile
 
 bench: $(STAMP)
 	$(PY) -m src.bench generate data=elastic_beam scale=paper
