@@ -117,6 +117,14 @@ class View:
     bounds: np.ndarray  # (2, dims): lower and upper corner
     colour: dict | None
 
+    def height(self, width: float, most: float) -> float:
+        """Inches a panel ``width`` inches wide needs: ``most`` for a mesh in 3D; for a beam
+        the height of its bounds at equal axes, plus an inch for the title and labels."""
+        if self.bounds.shape[1] == 3:
+            return most
+        extent = self.bounds[1] - self.bounds[0]
+        return min(most, width * extent[1] / extent[0] + 1.0)
+
 
 def view(geometry: Geometry, first: dict[str, np.ndarray]) -> View:
     """Beams are drawn in their plane with the displacements scaled up to a tenth of the
@@ -134,25 +142,32 @@ def view(geometry: Geometry, first: dict[str, np.ndarray]) -> View:
     return View(scale, np.stack([low - margin, high + margin]), colour)
 
 
-def draw(ax, geometry: Geometry, shown: View, rollout: dict[str, np.ndarray], step: int, label: str) -> None:
-    """One state: the ground truth in grey behind the prediction in blue, whose nodes
-    carry the predicted stress in colour where the scene has one."""
-    ax.set_title(f"{label}, step {step + 1}", fontsize=8)
+def frame(ax, geometry: Geometry, shown: View) -> None:
+    """What every state drawn in ``ax`` shares: the fixed bounds, ticks and labels."""
     ax.tick_params(labelsize=6)
+    for name, low, high in zip("xyz", *shown.bounds):
+        getattr(ax, f"set_{name}lim")(low, high)
+    if geometry.dims == 2:
+        ax.set_aspect("equal", adjustable="box")  # the box takes the aspect, so the bounds stay as set
+        ax.set_xlabel("x (m)", fontsize=7)
+
+
+def draw(ax, geometry: Geometry, shown: View, rollout: dict[str, np.ndarray], step: int, label: str) -> list:
+    """One state in a framed ``ax``: the ground truth in grey behind the prediction in
+    blue, whose nodes carry the predicted stress in colour where the scene has one.
+    Returns the artists it added."""
+    ax.set_title(f"{label}, step {step + 1}", fontsize=8)
+    added = []
     for key, style in (("ground_truth", {"colors": "0.6", "linewidths": 2.5}), ("prediction", {"colors": "C0"})):
         pos = geometry.reference + shown.scale * rollout[key][step, :, : geometry.dims]
         if not np.isfinite(pos).all():
             ax.set_title(f"{label}, step {step + 1}: diverged", fontsize=8)
             continue
         lines = Line3DCollection if geometry.dims == 3 else LineCollection
-        ax.add_collection(lines(pos[geometry.edges], linewidths=style.pop("linewidths", 1.0), **style))
+        added.append(ax.add_collection(lines(pos[geometry.edges], linewidths=style.pop("linewidths", 1.0), **style)))
         if key == "prediction" and shown.colour:
-            ax.scatter(*pos.T, c=rollout["stress"][step], s=4, **shown.colour)
-    for name, low, high in zip("xyz", *shown.bounds):
-        getattr(ax, f"set_{name}lim")(low, high)
-    if geometry.dims == 2:
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.set_xlabel("x (m)", fontsize=7)
+            added.append(ax.scatter(*pos.T, c=rollout["stress"][step], s=4, **shown.colour))
+    return added
 
 
 def _note(shown: View) -> str:
@@ -173,11 +188,12 @@ def snapshots(runs: pd.DataFrame, geometry: Geometry, title: str, path: Path) ->
     horizon = first["ground_truth"].shape[0]
     steps = np.linspace(horizon / SNAPSHOTS, horizon, SNAPSHOTS).astype(int) - 1
     projection = "3d" if geometry.dims == 3 else None
-    fig = plt.figure(figsize=(3.2 * SNAPSHOTS, 2.6 * len(data)))
+    fig = plt.figure(figsize=(3.2 * SNAPSHOTS, shown.height(3.2, 2.6) * len(data)))
     for row, (label, rollout) in enumerate(data.items()):
         for col, step in enumerate(steps):
-            draw(fig.add_subplot(len(data), SNAPSHOTS, row * SNAPSHOTS + col + 1, projection=projection),
-                 geometry, shown, rollout, step, label)
+            ax = fig.add_subplot(len(data), SNAPSHOTS, row * SNAPSHOTS + col + 1, projection=projection)
+            frame(ax, geometry, shown)
+            draw(ax, geometry, shown, rollout, step, label)
     _colourbar(fig, shown)
     fig.suptitle(f"{title}: prediction (blue) against ground truth (grey), {_note(shown)}")
     return save_png(fig, path, layout=not shown.colour)
@@ -191,14 +207,27 @@ def animation(runs: pd.DataFrame, geometry: Geometry, title: str, path: Path) ->
     shown = view(geometry, first)
     horizon = first["ground_truth"].shape[0]
     projection = "3d" if geometry.dims == 3 else None
-    fig = plt.figure(figsize=(3.4 * len(data), 3.2))
+    fig = plt.figure(figsize=(3.4 * len(data), shown.height(3.4, 3.2)))
+    axes = [fig.add_subplot(1, len(data), col + 1, projection=projection) for col in range(len(data))]
+    for ax in axes:
+        frame(ax, geometry, shown)
+    fig.suptitle(f"{title}: prediction (blue), ground truth (grey), {_note(shown)}", fontsize=9)
+    fig.tight_layout()
+    # The axes, ticks and labels are drawn once and every frame paints its states over a
+    # copy of them: drawing the ticks' text took most of a frame.
+    fig.canvas.draw()
+    still = fig.canvas.copy_from_bbox(fig.bbox)
     frames = []
     for step in np.unique(np.linspace(0, horizon - 1, GIF_FRAMES).astype(int)):
-        fig.clear()
-        for col, (label, rollout) in enumerate(data.items()):
-            draw(fig.add_subplot(1, len(data), col + 1, projection=projection), geometry, shown, rollout, step, label)
-        fig.suptitle(f"{title}: prediction (blue), ground truth (grey), {_note(shown)}", fontsize=9)
-        fig.canvas.draw()
+        fig.canvas.restore_region(still)
+        for ax, (label, rollout) in zip(axes, data.items()):
+            added = draw(ax, geometry, shown, rollout, step, label)
+            for artist in [*added, ax.title]:
+                if hasattr(artist, "do_3d_projection"):  # 3D artists project with the axes' fixed view
+                    artist.do_3d_projection()
+                ax.draw_artist(artist)
+            for artist in added:
+                artist.remove()
         frames.append(Image.fromarray(np.asarray(fig.canvas.buffer_rgba())).convert("P", palette=Image.ADAPTIVE))
     plt.close(fig)
     with atomic_path(path) as tmp:
