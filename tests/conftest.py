@@ -33,17 +33,23 @@ def compose_config(
         return compose(name, overrides=overrides or [], return_hydra_config=return_hydra_config)
 
 
-def invoke(module: ModuleType, argv: list[str], monkeypatch, capsys) -> tuple[int, str]:
-    """``python -m MODULE ARGV`` run in this process (no interpreter to start): its exit
-    status and stderr."""
+def call_main(module: ModuleType, argv: list[str], monkeypatch: pytest.MonkeyPatch) -> int:
+    """``python -m MODULE ARGV`` run in this process (no interpreter to start, and what
+    it prints stays in pytest's capture): its exit status."""
     GlobalHydra.instance().clear()
     monkeypatch.setattr(sys, "argv", [module.__name__, *argv])
     try:
         module.main()
-        code = 0
     except SystemExit as exc:
-        code = exc.code if isinstance(exc.code, int) else 1
-    return code, capsys.readouterr().err
+        if exc.code is None:
+            return 0
+        return exc.code if isinstance(exc.code, int) else 1  # a message: Python prints it and exits 1
+    return 0
+
+
+def invoke(module: ModuleType, argv: list[str], monkeypatch, capsys) -> tuple[int, str]:
+    """``call_main``'s exit status and what the command wrote to stderr."""
+    return call_main(module, argv, monkeypatch), capsys.readouterr().err
 
 
 @pytest.fixture

@@ -5,21 +5,20 @@ values win over a sweep's own; the report draws every figure from the saved runs
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
-from concurrent.futures import ThreadPoolExecutor
+from types import ModuleType
 
 import pandas as pd
 import pytest
 from hydra.types import RunMode
 
 import src.cost
+import src.report
 import src.run
+import src.stability
 from src.provenance import ROOT
 from src.reports.studies import format_study, summarise_study
 from src.reports.tables import REFERENCE
-from tests.conftest import compose_config, invoke
+from tests.conftest import call_main, compose_config, invoke
 
 SWEEPS = sorted(p.stem for p in (ROOT / "conf" / "sweeps").glob("*.yaml"))
 STUDIES = {  # study -> (scene, number of settings at the tiny scale)
@@ -32,33 +31,25 @@ STUDIES = {  # study -> (scene, number of settings at the tiny scale)
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
-def run(*args: str, cwd=ROOT, env=None) -> subprocess.CompletedProcess:
-    result = subprocess.run([sys.executable, *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=600)
-    assert result.returncode == 0, result.stderr[-3000:]
-    return result
+def run(module: ModuleType, *argv: str) -> None:
+    """``python -m MODULE ARGV`` in this process, which must succeed (its output shows
+    with the failure)."""
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        assert call_main(module, list(argv), monkeypatch) == 0, f"python -m {module.__name__} {' '.join(argv)} failed"
 
 
 @pytest.fixture(scope="module")
 def studies(tmp_path_factory):
-    """Every study and a two-seed table run at the tiny scale, then the report. The
-    multiruns write disjoint run folders (a study's own, the seeds' the table's) and
-    data files atomically, so they run as two one-thread chains side by side: each is
-    mostly start-up, which one core serves as well as two."""
+    """Every study and a two-seed table run at the tiny scale, then the report, all in
+    this process: a study is mostly start-up, and the interpreter and its imports are the
+    largest part of that."""
     root, data = tmp_path_factory.mktemp("studies"), tmp_path_factory.mktemp("data")
-    common = ["scale=tiny", f"paths.results_dir={root}", f"paths.data_dir={data}", "threads=1"]
-    multiruns = [["-m", "src.run", f"sweeps={study}", *common] for study in STUDIES]
-    multiruns.append(["-m", "src.run", "sweeps=seeds", "model=baseline1", *common])
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
-
-    def chain(commands: list[list[str]]) -> None:
-        for args in commands:
-            run(*args, env=env)
-
-    with ThreadPoolExecutor(2) as pool:
-        for done in [pool.submit(chain, multiruns[i::2]) for i in range(2)]:
-            done.result()
-    report = run("-m", "src.report", "--runs", str(root / "runs"), "--out", str(root / "out"))
-    return root, data, report.stdout
+    common = ["scale=tiny", f"paths.results_dir={root}", f"paths.data_dir={data}"]
+    for study in STUDIES:
+        run(src.run, f"sweeps={study}", *common)
+    run(src.run, "sweeps=seeds", "model=baseline1", *common)
+    run(src.report, "--runs", str(root / "runs"), "--out", str(root / "out"))
+    return root, data
 
 
 @pytest.mark.parametrize("scale", ["tiny", "default", "paper"])
@@ -85,7 +76,7 @@ def test_study_values_depend_on_the_scale():
 
 @pytest.mark.parametrize("study", STUDIES)
 def test_each_study_runs_and_aggregates_into_a_table_and_a_plot(studies, study):
-    root, _, _ = studies
+    root, _ = studies
     scene, settings = STUDIES[study]
     base = root / "out" / "studies" / study / f"{scene}_tiny"
     table = pd.read_csv(base.with_suffix(".csv"), index_col=0)
@@ -126,20 +117,20 @@ def test_a_study_gives_mean_and_spread_over_seeds_and_how_many_diverged():
 
 
 def test_sine_study_scores_the_unseen_sine_loads(studies):
-    root, _, _ = studies
+    root, _ = studies
     for path in (root / "runs" / "sweeps" / "sine_generalization").rglob("metrics.json"):
         assert json.loads(path.read_text())["split"] == "sine"
 
 
 def test_studies_stay_out_of_the_papers_tables(studies):
-    root, _, _ = studies
+    root, _ = studies
     table = (root / "out" / "elastic_beam" / "table2_tiny.md").read_text()
     assert "| Baseline I " in table and "| Piers " not in table  # only the seeds run is a table run
     assert "± " in table and "sweeps=seeds" in table  # two seeds: mean +- spread
 
 
 def test_report_draws_every_figure_and_indexes_it(studies):
-    root, _, stdout = studies
+    root, _ = studies
     out = root / "out"
     figures = [out / "elastic_beam" / f"{name}_tiny.png" for name in ("learning_curves", "snapshots", "time_histories")]
     for study, (scene, _) in STUDIES.items():
@@ -159,15 +150,15 @@ def test_report_draws_every_figure_and_indexes_it(studies):
 
 
 def test_a_command_line_value_wins_over_the_sweeps_own(studies, tmp_path):
-    _, data, _ = studies
-    run("-m", "src.run", "sweeps=window_length", "train.piers.window=7", "scale=tiny",
-        f"paths.results_dir={tmp_path}", f"paths.data_dir={data}")
+    _, data = studies
+    run(src.run, "sweeps=window_length", "train.piers.window=7", "scale=tiny", f"paths.results_dir={tmp_path}",
+        f"paths.data_dir={data}")
     runs = list((tmp_path / "runs" / "sweeps" / "window_length").rglob("metrics.json"))
     assert [p.parent.parent.name for p in runs] == ["train.piers.window=7"]
 
 
 def test_unknown_eval_split_is_refused_naming_the_key(studies, tmp_path, monkeypatch, capsys):
-    _, data, _ = studies
+    _, data = studies
     code, err = invoke(src.run, ["data=plate", "eval.split=sine", "scale=tiny", f"paths.results_dir={tmp_path}",
                                  f"paths.data_dir={data}"], monkeypatch, capsys)
     assert code == 2
@@ -175,8 +166,8 @@ def test_unknown_eval_split_is_refused_naming_the_key(studies, tmp_path, monkeyp
 
 
 def test_stability_rolls_every_table_model_out_on_every_stress_case(studies):
-    root, data, _ = studies
-    run("-m", "src.stability", "data=elastic_beam", "scale=tiny", f"paths.results_dir={root}",
+    root, data = studies
+    run(src.stability, "data=elastic_beam", "scale=tiny", f"paths.results_dir={root}",
         f"paths.data_dir={data}")
     table = pd.read_csv(root / "elastic_beam" / "stability_tiny.csv", index_col=0)
     assert list(table.index) == ["Reference solver", "Baseline I", "Baseline I (seed 1)"]
@@ -188,10 +179,10 @@ def test_stability_rolls_every_table_model_out_on_every_stress_case(studies):
     assert table.drop(index="Reference solver").stack().str.match(r"(stable for 80 steps|diverged at step \d+)$").all()
 
 
-def test_error_against_run_time_places_the_table_models_beside_the_solver_variants(studies):
-    root, data, _ = studies
-    out = run("-m", "src.cost", "data=elastic_beam", "scale=tiny", "timing_seconds=0.2", f"paths.results_dir={root}",
-              f"paths.data_dir={data}")
+def test_error_against_run_time_places_the_table_models_beside_the_solver_variants(studies, capsys):
+    root, data = studies
+    run(src.cost, "data=elastic_beam", "scale=tiny", "timing_seconds=0.2", f"paths.results_dir={root}",
+        f"paths.data_dir={data}")
     base = root / "elastic_beam" / "cost_tiny"
     table = pd.read_csv(base.with_suffix(".csv"), index_col="method")
     variants = compose_config("cost", ["scale=tiny"]).variants
@@ -201,11 +192,12 @@ def test_error_against_run_time_places_the_table_models_beside_the_solver_varian
     assert table.loc["Solver: mesh_quarter", "rmse_40"] > table.loc["Solver: data", "rmse_40"] > 0
     assert (table["seconds_per_step"] > 0).all() and table.loc["Baseline I", "train_seconds"] > 0
     assert base.with_suffix(".png").read_bytes().startswith(PNG)
-    assert "| Solver: mesh_half" in base.with_suffix(".md").read_text() and "command: `python -m src.cost" in out.stdout
+    assert "| Solver: mesh_half" in base.with_suffix(".md").read_text()
+    assert "command: `python -m src.cost" in capsys.readouterr().out
 
 
 def test_error_against_run_time_needs_a_solver(studies, monkeypatch, capsys):
-    root, _, _ = studies
+    root, _ = studies
     code, err = invoke(src.cost, ["data=flag_simple", "scale=tiny", f"paths.results_dir={root}"], monkeypatch, capsys)
     assert code == 2
     assert "data=flag_simple has no solver to compare with" in err.strip().splitlines()[-1]
