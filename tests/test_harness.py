@@ -13,6 +13,7 @@ import pandas as pd
 import pytest
 import torch
 
+import src.run
 from src.data.datamodule import TrajectoryDataModule, WindowDataset
 from src.errors import ConfigError, DataError
 from src.evaluate import rollout_windows
@@ -22,7 +23,7 @@ from src.provenance import ROOT
 from src.reports.tables import REFERENCE, collect, format_table, summarise, write_tables
 from src.rollout import flushing_subnormals, rollout
 from src.run import build_module, check_checkpoint, signature, train_and_evaluate
-from tests.conftest import compose_config
+from tests.conftest import call_main, compose_config
 
 VARIANTS = {
     "Piers": ["model=piers"],
@@ -286,27 +287,17 @@ def test_command_line_errors_name_the_culprit(tmp_path, data_dir, args, message)
         assert done.returncode == 2 and done.stderr.strip().splitlines()[-1].startswith("error:")
 
 
-def table2_multirun(results_dir, data_dir, max_steps):
-    return subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "src.run",
-            "experiment=table2",
-            "scale=tiny",
-            f"paths.data_dir={data_dir}",
-            f"paths.results_dir={results_dir}",
-            f"train.max_steps={max_steps}",
-        ],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-    )
+def table2_multirun(results_dir, data_dir, max_steps, monkeypatch, capsys) -> str:
+    """Table 2 at the tiny scale as one multirun in this process; what it printed."""
+    args = ["experiment=table2", "scale=tiny", f"paths.data_dir={data_dir}", f"paths.results_dir={results_dir}",
+            f"train.max_steps={max_steps}"]
+    assert call_main(src.run, args, monkeypatch) == 0
+    printed = capsys.readouterr()
+    return printed.out + printed.err
 
 
-def test_table_experiment_runs_as_a_multirun_and_skips_undefined_pairs(tmp_path, data_dir):
-    done = table2_multirun(tmp_path, data_dir, 2)
-    assert done.returncode == 0, done.stderr[-2000:]
+def test_table_experiment_runs_as_a_multirun_and_skips_undefined_pairs(tmp_path, data_dir, monkeypatch, capsys):
+    table2_multirun(tmp_path, data_dir, 2, monkeypatch, capsys)
     runs = tmp_path / "runs" / "elastic_beam" / "tiny"
     assert sorted(p.parent.parent.name for p in runs.glob("*/seed0/metrics.json")) == [
         "baseline1-none",
@@ -321,9 +312,7 @@ def test_table_experiment_runs_as_a_multirun_and_skips_undefined_pairs(tmp_path,
     # The same grid with another config: every finished folder refuses, and keeps its run
     # visible to the report (no skipped marker beside it, metrics untouched).
     before = {p: p.read_bytes() for p in runs.glob("*/seed0/metrics.json")}
-    again = table2_multirun(tmp_path, data_dir, 3)
-    assert again.returncode == 0, again.stderr[-2000:]
-    assert "holds a finished run of another config" in again.stdout + again.stderr
+    assert "holds a finished run of another config" in table2_multirun(tmp_path, data_dir, 3, monkeypatch, capsys)
     assert {p: p.read_bytes() for p in runs.glob("*/seed0/metrics.json")} == before
     assert len(list(runs.glob("*/seed0/skipped.txt"))) == 2
     table, _ = collect(tmp_path / "runs")

@@ -14,12 +14,13 @@ import time
 import pytest
 import torch
 
+import src.run
 from src.atomic import write_text
 from src.errors import ConfigError, OutputError, TrainingError
 from src.models.module import SimulatorModule
 from src.provenance import ROOT
 from src.run import train_and_evaluate
-from tests.conftest import compose_config
+from tests.conftest import call_main, compose_config
 
 PY = sys.executable
 
@@ -88,17 +89,18 @@ def test_a_finished_run_moved_to_another_folder_is_still_the_same_run(tmp_path, 
     assert first["config"]["trainer"]["default_root_dir"] == str(tmp_path / "here")
 
 
-def test_interrupted_multirun_reruns_only_unfinished_jobs(tmp_path, data_dir):
-    cmd = [PY, "-m", "src.run", "experiment=table2", "scale=tiny", f"paths.data_dir={data_dir}",
-           f"paths.results_dir={tmp_path}", "train.max_steps=2"]
-    assert subprocess.run(cmd, cwd=ROOT, capture_output=True).returncode == 0
+def test_interrupted_multirun_reruns_only_unfinished_jobs(tmp_path, data_dir, monkeypatch, capsys):
+    args = ["experiment=table2", "scale=tiny", f"paths.data_dir={data_dir}", f"paths.results_dir={tmp_path}",
+            "train.max_steps=2"]
+    assert call_main(src.run, args, monkeypatch) == 0
     runs = tmp_path / "runs" / "elastic_beam" / "tiny"
     stamps = {p: p.stat().st_mtime_ns for p in runs.glob("*/seed0/metrics.json")}
     lost = runs / "piers-zero_hidden" / "seed0" / "metrics.json"
     lost.unlink()
-    again = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
-    assert again.returncode == 0, again.stderr[-2000:]
-    assert (again.stdout + again.stderr).count("already finished") == 3
+    capsys.readouterr()
+    assert call_main(src.run, args, monkeypatch) == 0
+    again = capsys.readouterr()
+    assert (again.out + again.err).count("already finished") == 3
     for path, stamp in stamps.items():
         assert path.exists() and (path == lost or path.stat().st_mtime_ns == stamp)
 
