@@ -6,12 +6,22 @@ from __future__ import annotations
 
 import json
 import math
+import subprocess
+import sys
 
 import pytest
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
+from src.provenance import ROOT
 from tests.conftest import compose_config
-from tests.test_studies import run
+
+
+def run(*args: str) -> subprocess.CompletedProcess:
+    """``python ARGS`` in a fresh interpreter, as a user starts it (the launchers under
+    test start processes of their own), which must succeed."""
+    result = subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return result
 
 
 @pytest.fixture(scope="module")
