@@ -5,17 +5,22 @@ values win over a sweep's own; the report draws every figure from the saved runs
 from __future__ import annotations
 
 import json
+import logging
 from types import ModuleType
 
+import numpy as np
 import pandas as pd
 import pytest
 from hydra.types import RunMode
+from PIL import Image
 
 import src.cost
 import src.report
 import src.run
 import src.stability
 from src.provenance import ROOT
+from src.reports.figures import Geometry, draw, frame, view
+from src.reports.plotting import plt
 from src.reports.studies import format_study, summarise_study
 from src.reports.tables import REFERENCE
 from tests.conftest import call_main, compose_config, invoke
@@ -141,12 +146,34 @@ def test_report_draws_every_figure_and_indexes_it(studies):
     animations.append(out / "studies" / "message_passing" / "animation_plate_tiny.gif")
     for path in animations:
         assert path.read_bytes().startswith(b"GIF89a") and path.stat().st_size > 10_000, path
+        with Image.open(path) as gif:  # the states move: the frames painted over the still axes differ
+            gif.seek(0)
+            first = np.asarray(gif.convert("RGB"))
+            gif.seek(gif.n_frames - 1)
+            assert gif.n_frames > 10 and not np.array_equal(first, np.asarray(gif.convert("RGB"))), path
     vibration = (out / "elastic_beam" / "vibration_tiny.md").read_text()
     assert "| Baseline I " in vibration and "phase (deg)" in vibration
     index = (out / "README.md").read_text()
     for path in [*figures, *animations]:
         assert str(path.relative_to(out)) in index
     assert "studies/window_length/elastic_beam_tiny.md" in index and "elastic_beam/vibration_tiny.md" in index
+
+
+def test_a_beam_keeps_its_bounds_at_equal_axes_without_a_warning(caplog):
+    geometry = Geometry(np.array([[0.0, 0.0], [35.0, 0.0], [70.0, 0.0]]), np.array([[0, 1], [1, 2]]), 2)
+    truth = np.zeros((3, 3, 3))
+    truth[:, 1, 1] = [-1.0, -2.0, -3.0]
+    rollout = {"ground_truth": truth, "prediction": 1.1 * truth}
+    shown = view(geometry, rollout)
+    fig = plt.figure(figsize=(3.4, shown.height(3.4, 3.2)))
+    ax = fig.add_subplot()
+    frame(ax, geometry, shown)
+    assert len(draw(ax, geometry, shown, rollout, 2, "Piers")) == 2
+    with caplog.at_level(logging.WARNING):
+        fig.canvas.draw()
+    plt.close(fig)
+    assert not caplog.records
+    assert np.allclose([ax.get_xlim(), ax.get_ylim()], shown.bounds.T) and shown.height(3.4, 3.2) < 3.2
 
 
 def test_a_command_line_value_wins_over_the_sweeps_own(studies, tmp_path):
