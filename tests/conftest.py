@@ -47,6 +47,13 @@ def call_main(module: ModuleType, argv: list[str], monkeypatch: pytest.MonkeyPat
     return 0
 
 
+def run_main(module: ModuleType, *argv: str) -> None:
+    """``call_main`` for a command that must succeed (what it printed shows with the
+    failure)."""
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        assert call_main(module, list(argv), monkeypatch) == 0, f"python -m {module.__name__} {' '.join(argv)} failed"
+
+
 def invoke(module: ModuleType, argv: list[str], monkeypatch, capsys) -> tuple[int, str]:
     """``call_main``'s exit status and what the command wrote to stderr."""
     return call_main(module, argv, monkeypatch), capsys.readouterr().err

@@ -23,7 +23,7 @@ from src.provenance import ROOT
 from src.reports.tables import REFERENCE, collect, format_table, summarise, write_tables
 from src.rollout import flushing_subnormals, rollout
 from src.run import build_module, check_checkpoint, signature, train_and_evaluate
-from tests.conftest import call_main, compose_config
+from tests.conftest import compose_config, run_main
 
 VARIANTS = {
     "Piers": ["model=piers"],
@@ -287,17 +287,16 @@ def test_command_line_errors_name_the_culprit(tmp_path, data_dir, args, message)
         assert done.returncode == 2 and done.stderr.strip().splitlines()[-1].startswith("error:")
 
 
-def table2_multirun(results_dir, data_dir, max_steps, monkeypatch, capsys) -> str:
+def table2_multirun(results_dir, data_dir, max_steps, capsys) -> str:
     """Table 2 at the tiny scale as one multirun in this process; what it printed."""
-    args = ["experiment=table2", "scale=tiny", f"paths.data_dir={data_dir}", f"paths.results_dir={results_dir}",
-            f"train.max_steps={max_steps}"]
-    assert call_main(src.run, args, monkeypatch) == 0
+    run_main(src.run, "experiment=table2", "scale=tiny", f"paths.data_dir={data_dir}",
+             f"paths.results_dir={results_dir}", f"train.max_steps={max_steps}")
     printed = capsys.readouterr()
     return printed.out + printed.err
 
 
-def test_table_experiment_runs_as_a_multirun_and_skips_undefined_pairs(tmp_path, data_dir, monkeypatch, capsys):
-    table2_multirun(tmp_path, data_dir, 2, monkeypatch, capsys)
+def test_table_experiment_runs_as_a_multirun_and_skips_undefined_pairs(tmp_path, data_dir, capsys):
+    table2_multirun(tmp_path, data_dir, 2, capsys)
     runs = tmp_path / "runs" / "elastic_beam" / "tiny"
     assert sorted(p.parent.parent.name for p in runs.glob("*/seed0/metrics.json")) == [
         "baseline1-none",
@@ -312,7 +311,7 @@ def test_table_experiment_runs_as_a_multirun_and_skips_undefined_pairs(tmp_path,
     # The same grid with another config: every finished folder refuses, and keeps its run
     # visible to the report (no skipped marker beside it, metrics untouched).
     before = {p: p.read_bytes() for p in runs.glob("*/seed0/metrics.json")}
-    assert "holds a finished run of another config" in table2_multirun(tmp_path, data_dir, 3, monkeypatch, capsys)
+    assert "holds a finished run of another config" in table2_multirun(tmp_path, data_dir, 3, capsys)
     assert {p: p.read_bytes() for p in runs.glob("*/seed0/metrics.json")} == before
     assert len(list(runs.glob("*/seed0/skipped.txt"))) == 2
     table, _ = collect(tmp_path / "runs")

@@ -20,7 +20,7 @@ from src.errors import ConfigError, OutputError, TrainingError
 from src.models.module import SimulatorModule
 from src.provenance import ROOT
 from src.run import train_and_evaluate
-from tests.conftest import call_main, compose_config
+from tests.conftest import compose_config, run_main
 
 PY = sys.executable
 
@@ -89,16 +89,16 @@ def test_a_finished_run_moved_to_another_folder_is_still_the_same_run(tmp_path, 
     assert first["config"]["trainer"]["default_root_dir"] == str(tmp_path / "here")
 
 
-def test_interrupted_multirun_reruns_only_unfinished_jobs(tmp_path, data_dir, monkeypatch, capsys):
+def test_interrupted_multirun_reruns_only_unfinished_jobs(tmp_path, data_dir, capsys):
     args = ["experiment=table2", "scale=tiny", f"paths.data_dir={data_dir}", f"paths.results_dir={tmp_path}",
             "train.max_steps=2"]
-    assert call_main(src.run, args, monkeypatch) == 0
+    run_main(src.run, *args)
     runs = tmp_path / "runs" / "elastic_beam" / "tiny"
     stamps = {p: p.stat().st_mtime_ns for p in runs.glob("*/seed0/metrics.json")}
     lost = runs / "piers-zero_hidden" / "seed0" / "metrics.json"
     lost.unlink()
     capsys.readouterr()
-    assert call_main(src.run, args, monkeypatch) == 0
+    run_main(src.run, *args)
     again = capsys.readouterr()
     assert (again.out + again.err).count("already finished") == 3
     for path, stamp in stamps.items():

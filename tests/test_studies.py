@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import logging
-from types import ModuleType
 
 import numpy as np
 import pandas as pd
@@ -23,7 +22,7 @@ from src.reports.figures import Geometry, draw, frame, view
 from src.reports.plotting import plt
 from src.reports.studies import format_study, summarise_study
 from src.reports.tables import REFERENCE
-from tests.conftest import call_main, compose_config, invoke
+from tests.conftest import compose_config, invoke, run_main
 
 SWEEPS = sorted(p.stem for p in (ROOT / "conf" / "sweeps").glob("*.yaml"))
 STUDIES = {  # study -> (scene, number of settings at the tiny scale)
@@ -36,13 +35,6 @@ STUDIES = {  # study -> (scene, number of settings at the tiny scale)
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
-def run(module: ModuleType, *argv: str) -> None:
-    """``python -m MODULE ARGV`` in this process, which must succeed (its output shows
-    with the failure)."""
-    with pytest.MonkeyPatch.context() as monkeypatch:
-        assert call_main(module, list(argv), monkeypatch) == 0, f"python -m {module.__name__} {' '.join(argv)} failed"
-
-
 @pytest.fixture(scope="module")
 def studies(tmp_path_factory):
     """Every study and a two-seed table run at the tiny scale, then the report, all in
@@ -51,9 +43,9 @@ def studies(tmp_path_factory):
     root, data = tmp_path_factory.mktemp("studies"), tmp_path_factory.mktemp("data")
     common = ["scale=tiny", f"paths.results_dir={root}", f"paths.data_dir={data}"]
     for study in STUDIES:
-        run(src.run, f"sweeps={study}", *common)
-    run(src.run, "sweeps=seeds", "model=baseline1", *common)
-    run(src.report, "--runs", str(root / "runs"), "--out", str(root / "out"))
+        run_main(src.run, f"sweeps={study}", *common)
+    run_main(src.run, "sweeps=seeds", "model=baseline1", *common)
+    run_main(src.report, "--runs", str(root / "runs"), "--out", str(root / "out"))
     return root, data
 
 
@@ -178,7 +170,7 @@ def test_a_beam_keeps_its_bounds_at_equal_axes_without_a_warning(caplog):
 
 def test_a_command_line_value_wins_over_the_sweeps_own(studies, tmp_path):
     _, data = studies
-    run(src.run, "sweeps=window_length", "train.piers.window=7", "scale=tiny", f"paths.results_dir={tmp_path}",
+    run_main(src.run, "sweeps=window_length", "train.piers.window=7", "scale=tiny", f"paths.results_dir={tmp_path}",
         f"paths.data_dir={data}")
     runs = list((tmp_path / "runs" / "sweeps" / "window_length").rglob("metrics.json"))
     assert [p.parent.parent.name for p in runs] == ["train.piers.window=7"]
@@ -194,7 +186,7 @@ def test_unknown_eval_split_is_refused_naming_the_key(studies, tmp_path, monkeyp
 
 def test_stability_rolls_every_table_model_out_on_every_stress_case(studies):
     root, data = studies
-    run(src.stability, "data=elastic_beam", "scale=tiny", f"paths.results_dir={root}",
+    run_main(src.stability, "data=elastic_beam", "scale=tiny", f"paths.results_dir={root}",
         f"paths.data_dir={data}")
     table = pd.read_csv(root / "elastic_beam" / "stability_tiny.csv", index_col=0)
     assert list(table.index) == ["Reference solver", "Baseline I", "Baseline I (seed 1)"]
@@ -208,7 +200,7 @@ def test_stability_rolls_every_table_model_out_on_every_stress_case(studies):
 
 def test_error_against_run_time_places_the_table_models_beside_the_solver_variants(studies, capsys):
     root, data = studies
-    run(src.cost, "data=elastic_beam", "scale=tiny", "timing_seconds=0.2", f"paths.results_dir={root}",
+    run_main(src.cost, "data=elastic_beam", "scale=tiny", "timing_seconds=0.2", f"paths.results_dir={root}",
         f"paths.data_dir={data}")
     base = root / "elastic_beam" / "cost_tiny"
     table = pd.read_csv(base.with_suffix(".csv"), index_col="method")
