@@ -71,17 +71,6 @@ def _needs_kernel() -> None:
     assert fused_gru.library(6) is not None, "a C compiler is there, but the GRU kernel did not build"
 
 
-@pytest.fixture(params=[8, 16], ids=["8-lanes", "16-lanes"])
-def lanes(request, monkeypatch) -> int:
-    """The kernel built for blocks of 8 rows (AVX2) or 16 (AVX-512), whichever this CPU
-    would pick: both widths, with their register transposes, are checked on any x86 CPU."""
-    from src.models import fused_gru
-
-    build = fused_gru.library
-    monkeypatch.setattr(fused_gru, "library", lambda hidden: build(hidden, request.param))
-    return request.param
-
-
 @pytest.mark.parametrize(
     "steps, dtype, tol, hidden",
     [
@@ -95,19 +84,12 @@ def lanes(request, monkeypatch) -> int:
 )
 def test_the_edge_gru_matches_the_library_gru_in_values_and_gradients(steps, dtype, tol, hidden):
     """In float64 a step runs as EdgeGRU's torch operations (longer sequences go to the
-    library itself), in float32 as its C kernel for this CPU's lanes (50 rows: full
-    blocks and a partial one; the gates of 6 or 8 channels, 18 or 24 wide, and a state
-    of 17 channels move as transposed chunks of one block's width and the rest through
-    scratch memory). The 16-lane build of 17 channels takes 1-2 minutes on an AVX2 CPU,
-    so the other lane width is checked at 6 channels (``lanes``)."""
+    library itself), in float32 as its C kernel (50 rows: full blocks of 8 and a partial
+    one; the gates of 6 or 8 channels, 18 or 24 wide, and a state of 17 channels move as
+    transposed chunks of one block's width and the rest through scratch memory)."""
     if dtype == torch.float32:
         _needs_kernel()
     _matches_the_library_gru(steps, dtype, tol, hidden)
-
-
-def test_the_kernel_of_either_lane_width_matches_the_library_gru(lanes):
-    _needs_kernel()
-    _matches_the_library_gru(7, torch.float32, 1e-5, 6)
 
 
 def _matches_the_library_gru(steps: int, dtype: torch.dtype, tol: float, hidden: int) -> None:
@@ -128,7 +110,7 @@ def _matches_the_library_gru(steps: int, dtype: torch.dtype, tol: float, hidden:
         torch.testing.assert_close(mine, library, rtol=tol, atol=tol)
 
 
-def test_the_fused_gru_step_equals_its_torch_operations_and_keeps_nan_to_its_row(lanes):
+def test_the_fused_gru_step_equals_its_torch_operations_and_keeps_nan_to_its_row():
     """``cell`` on gates with leading axes, by the kernel and by torch operations, in
     values and in the gradients of inputs and weights; a NaN input comes out where the
 torch operations put it, in its own row only."""
@@ -158,7 +140,7 @@ torch operations put it, in its own row only."""
 
 
 @pytest.mark.parametrize("outputs", ["both", "sums only"])
-def test_the_fused_edge_step_equals_gather_step_and_sum(outputs, lanes):
+def test_the_fused_edge_step_equals_gather_step_and_sum(outputs):
     """``edge_step`` by the kernel equals the gather of the end nodes' gate shares, the
     torch step and the sum at the receivers, in values and gradients; with the new
     states unused (the last message-passing step of a window) their gradient is None."""
@@ -187,7 +169,7 @@ def test_the_fused_edge_step_equals_gather_step_and_sum(outputs, lanes):
 
 
 @pytest.mark.parametrize("path", ["edge step", "sequence"])
-def test_the_fused_kernels_give_the_same_bits_on_one_thread_and_on_two(path, lanes):
+def test_the_fused_kernels_give_the_same_bits_on_one_thread_and_on_two(path):
     """The kernels split rows into units (whole graphs; chunks of 8 blocks) that write
     disjoint outputs and add their weight gradients in unit order, so every output and
     gradient is bitwise the same for any thread count. Sizes give several units, a

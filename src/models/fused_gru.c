@@ -10,16 +10,19 @@
  * so that all arithmetic runs across rows in SIMD registers, and a block of rows goes
  * through all its time steps before the next; HIDDEN is fixed at compile time, so the
  * small matrix-vector products unroll. The forward pass keeps r, z, n and gh_n for the
- * backward pass: 4H x LANES floats per block and step. LANES is one register of floats
- * (fused_gru.py: 16 with AVX-512, else 8): a wider vector type is split into several
- * registers, and on AVX2 its 16-lane shuffles and lane inserts cost several times the
- * arithmetic.
+ * backward pass: 4H x LANES floats per block and step. LANES is 8, one AVX2 register of
+ * floats, on every CPU (fused_gru.py): with AVX2 a 16-lane vector is split into two
+ * registers whose shuffles and lane inserts cost several times the arithmetic, and with
+ * AVX-512 16-lane blocks measured slower too.
  */
 #include <stdint.h>
 #include <string.h>
 
 #if !defined(HIDDEN) || !defined(LANES) || !defined(CHUNK_BLOCKS)
 #error "compile with -DHIDDEN=<hidden size> -DLANES=<rows per block> -DCHUNK_BLOCKS=<blocks per unit of work>"
+#endif
+#if LANES != 8
+#error "the register transposes are written for blocks of 8 rows: -DLANES=8"
 #endif
 #define CHUNK_ROWS (CHUNK_BLOCKS * LANES) /* whole blocks: the saved state is indexed by block */
 #define H HIDDEN
@@ -55,26 +58,9 @@ static inline vf sigmoid(vf x) { return 1.0f / (1.0f + exp_lanes(-x)); }
 
 /* m[i] = column i of the LANES x LANES matrix whose rows were m[0..LANES-1]: one round
  * per bit of the row index, each swapping that bit with the same bit of the lane index. */
-#if LANES == 16
-#define ROUNDS 4
-static const vi low[ROUNDS] = {
-    {0, 1, 2, 3, 4, 5, 6, 7, 16, 17, 18, 19, 20, 21, 22, 23},
-    {0, 1, 2, 3, 16, 17, 18, 19, 8, 9, 10, 11, 24, 25, 26, 27},
-    {0, 1, 16, 17, 4, 5, 20, 21, 8, 9, 24, 25, 12, 13, 28, 29},
-    {0, 16, 2, 18, 4, 20, 6, 22, 8, 24, 10, 26, 12, 28, 14, 30},
-};
-static const vi high[ROUNDS] = {
-    {8, 9, 10, 11, 12, 13, 14, 15, 24, 25, 26, 27, 28, 29, 30, 31},
-    {4, 5, 6, 7, 20, 21, 22, 23, 12, 13, 14, 15, 28, 29, 30, 31},
-    {2, 3, 18, 19, 6, 7, 22, 23, 10, 11, 26, 27, 14, 15, 30, 31},
-    {1, 17, 3, 19, 5, 21, 7, 23, 9, 25, 11, 27, 13, 29, 15, 31},
-};
-#elif LANES == 8
 #define ROUNDS 3
 static const vi low[ROUNDS] = {{0, 1, 2, 3, 8, 9, 10, 11}, {0, 1, 8, 9, 4, 5, 12, 13}, {0, 8, 2, 10, 4, 12, 6, 14}};
 static const vi high[ROUNDS] = {{4, 5, 6, 7, 12, 13, 14, 15}, {2, 3, 10, 11, 6, 7, 14, 15}, {1, 9, 3, 11, 5, 13, 7, 15}};
-#endif
-#ifdef ROUNDS
 static inline void transpose(vf *m)
 {
     for (int round = 0, bit = LANES / 2; round < ROUNDS; round++, bit /= 2)
@@ -85,7 +71,6 @@ static inline void transpose(vf *m)
                 m[i + bit] = __builtin_shuffle(a, c, high[round]);
             }
 }
-#endif
 
 /* Rows [r0, r0 + count) of a strided (rows, width) array as width lane vectors,
  * missing lanes 0, and back. Whole blocks move LANES channels at a time as row vectors
@@ -95,14 +80,12 @@ static inline void transpose(vf *m)
 static inline void load_block(const float *src, int64_t stride, int64_t r0, int count, int width, vf *block)
 {
     int c = 0;
-#ifdef ROUNDS
     if (count == LANES)
         for (; c + LANES <= width; c += LANES) {
             for (int l = 0; l < LANES; l++)
                 block[c + l] = *(const vf_unaligned *)(src + (r0 + l) * stride + c);
             transpose(block + c);
         }
-#endif
     if (c == width)
         return;
     float lanes[width - c][LANES] __attribute__((aligned(sizeof(vf))));
@@ -115,7 +98,6 @@ static inline void load_block(const float *src, int64_t stride, int64_t r0, int 
 static inline void store_block(const vf *block, int64_t r0, int count, int width, int64_t stride, float *dst)
 {
     int c = 0;
-#ifdef ROUNDS
     if (count == LANES)
         for (; c + LANES <= width; c += LANES) {
             vf rows[LANES];
@@ -124,7 +106,6 @@ static inline void store_block(const vf *block, int64_t r0, int count, int width
             for (int l = 0; l < LANES; l++)
                 *(vf_unaligned *)(dst + (r0 + l) * stride + c) = rows[l];
         }
-#endif
     for (int l = 0; l < count; l++)
         for (int k = c; k < width; k++)
             dst[(r0 + l) * stride + k] = block[k][l];

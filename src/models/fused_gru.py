@@ -12,14 +12,15 @@ rows a step takes about a fifth of the time, forward and backward. On a graph
 gathers each edge's end-node gate shares and sums the new states at the receivers,
 which the sparse products of ``EdgeIndex`` otherwise do as separate passes.
 
-The rows go through the kernel in blocks of one SIMD register's worth of floats (16
-rows with AVX-512, 8 with AVX2: the lanes). They are split into units that write
+The rows go through the kernel in blocks of ``LANES`` = 8, one AVX2 register of floats
+(on an AVX-512 Intel Xeon, 16-row blocks, one of its registers, made the plate's edge
+step 1.05-1.18 x slower forward and 1.26-1.32 x backward). They are split into units that write
 disjoint outputs (whole graphs; chunks of ``CHUNK_BLOCKS`` blocks), run on torch's
 ``torch.get_num_threads()`` threads where torch's OpenMP runtime can be shared
 (``_openmp_flags``). Each unit sums its own weight gradients and the units' sums are
 added in order, so results are bitwise the same on any number of threads. Two threads
-take the plate's edge step from 125 to 75 us forward and from 235 to 150 us backward
-(Intel Xeon, AVX-512), or 114 and 121 us on an AMD EPYC with AVX2.
+took the plate's edge step from 125 to 75 us forward and from 235 to 150 us backward
+(Intel Xeon, AVX-512, 16-row blocks then), and to 114 and 121 us on an AMD EPYC (AVX2).
 
 The kernel is compiled here on first use, once per hidden size, with the C compiler of
 the machine (``$CC``, else ``cc``) for its own CPU, into a per-user folder of the
@@ -51,6 +52,7 @@ log = logging.getLogger(__name__)
 
 SOURCE = Path(__file__).with_suffix(".c")
 CHUNK_BLOCKS = 8  # blocks of rows per unit of work of the sequence kernels, run by one thread
+LANES = 8  # rows per block: the floats of one AVX2 register (fused_gru.c's transposes are written for 8)
 FLAGS = ["-O3", "-march=native", "-std=gnu11", "-shared", "-fPIC"]
 SAVED_PER_ROW = 4  # r, z, n and the candidate's hidden share, per hidden channel
 
@@ -65,45 +67,33 @@ KERNELS = [  # entry points of fused_gru.c: name, integer arguments, then pointe
 
 @dataclasses.dataclass(frozen=True)
 class Kernel:
-    """A build of ``fused_gru.c``: its entry points and the rows it takes per block."""
+    """A build of ``fused_gru.c``: its entry points."""
 
     lib: ctypes.CDLL
-    lanes: int
 
-    @property
-    def chunk_rows(self) -> int:
-        return CHUNK_BLOCKS * self.lanes
 
-    def blocks(self, rows: int) -> int:
-        return -(-rows // self.lanes)
+def _blocks(rows: int) -> int:
+    return -(-rows // LANES)
 
 
 @functools.cache
-def library(hidden: int, lanes: int | None = None) -> Kernel | None:
+def library(hidden: int) -> Kernel | None:
     """The kernel compiled for ``hidden`` channels, or None (with one warning) where it
-    cannot be built; ``lanes`` rows per block, by default one register of floats of this
-    CPU (``register_lanes``)."""
+    cannot be built."""
     try:
-        path, lanes = _build(hidden, lanes)
-        lib = ctypes.CDLL(str(path))
+        lib = ctypes.CDLL(str(_build(hidden)))
     except (OSError, RuntimeError) as exc:
         log.warning(f"{SOURCE.name} not built ({exc}): the GRU steps run as torch operations")
         return None
     for name, counts, pointers in KERNELS:
         getattr(lib, name).argtypes = [_count] * counts + [_pointer] * pointers
         getattr(lib, name).restype = None
-    return Kernel(lib, lanes)
+    return Kernel(lib)
 
 
-def register_lanes(macros: str) -> int:
-    """Floats in one SIMD register of the CPU whose compiler's predefined ``macros`` are
-    given: 16 with AVX-512, else 8 (AVX2; elsewhere the compiler splits the vectors)."""
-    return 16 if "__AVX512F__" in macros else 8
-
-
-def _build(hidden: int, lanes: int | None) -> tuple[Path, int]:
-    """The shared library for ``hidden`` and its lanes, compiled unless a build of the
-    same source, compiler and flags is already there."""
+def _build(hidden: int) -> Path:
+    """The shared library for ``hidden``, compiled unless a build of the same source,
+    compiler and flags is already there."""
     compiler = shutil.which(os.environ.get("CC", "cc"))
     if compiler is None:
         raise RuntimeError(f"no C compiler: {os.environ.get('CC', 'cc')} is not on the PATH")
@@ -112,12 +102,11 @@ def _build(hidden: int, lanes: int | None) -> tuple[Path, int]:
     # name it, so a temporary folder shared between machines never serves a foreign build.
     macros = [compiler, "-march=native", "-dM", "-E", "-x", "c", os.devnull]
     cpu = subprocess.run(macros, capture_output=True, text=True).stdout
-    lanes = lanes or register_lanes(cpu)
-    sizes = [f"-DHIDDEN={hidden}", f"-DLANES={lanes}", f"-DCHUNK_BLOCKS={CHUNK_BLOCKS}"]
+    sizes = [f"-DHIDDEN={hidden}", f"-DLANES={LANES}", f"-DCHUNK_BLOCKS={CHUNK_BLOCKS}"]
     flags = [*FLAGS, *_openmp_flags(cpu), *sizes]
     key = hashlib.sha256("\n".join([SOURCE.read_text(), compiler, version, cpu, *flags]).encode()).hexdigest()[:16]
     folder = Path(tempfile.gettempdir()) / f"piers-kernels-{os.getuid()}"
-    target = folder / f"fused_gru_{hidden}x{lanes}_{key}.so"
+    target = folder / f"fused_gru_{hidden}_{key}.so"
     if not target.exists():
         folder.mkdir(parents=True, exist_ok=True)
         partial = folder / f".{target.name}.{os.getpid()}"  # renamed whole: parallel builds never see half a file
@@ -126,7 +115,7 @@ def _build(hidden: int, lanes: int | None) -> tuple[Path, int]:
             partial.unlink(missing_ok=True)
             raise RuntimeError(f"{Path(compiler).name} failed: " + (built.stderr.strip().splitlines() or ["?"])[0])
         os.replace(partial, target)
-    return target, lanes
+    return target
 
 
 def _openmp_flags(macros: str) -> list[str]:
@@ -151,16 +140,16 @@ def _address(t: torch.Tensor | None) -> int | None:
     return None if t is None else t.data_ptr()
 
 
-def _saved(kernel: Kernel, like: torch.Tensor, blocks: int, steps: int) -> torch.Tensor:
+def _saved(like: torch.Tensor, blocks: int, steps: int) -> torch.Tensor:
     """What the forward pass keeps for the backward one: per block of rows and step,
     ``SAVED_PER_ROW`` lane vectors per hidden channel of ``like``."""
-    return like.new_empty(blocks * steps * kernel.lanes * SAVED_PER_ROW * like.shape[-1])
+    return like.new_empty(blocks * steps * LANES * SAVED_PER_ROW * like.shape[-1])
 
 
 def _forward(kernel: Kernel, gates, h0, weight, bias, keep: bool) -> tuple[torch.Tensor, torch.Tensor | None]:
     rows, steps, hidden = gates.shape[0], gates.shape[1], h0.shape[-1]
     out = h0.new_empty(rows, steps, hidden)
-    saved = _saved(kernel, h0, kernel.blocks(rows), steps) if keep else None
+    saved = _saved(h0, _blocks(rows), steps) if keep else None
     kernel.lib.gru_forward(torch.get_num_threads(), rows, steps, *map(_address, (gates, h0, weight, bias, out, saved)))
     return out, saved
 
@@ -185,7 +174,7 @@ class _Sequence(torch.autograd.Function):
         grad = grad.contiguous()
         d_gates = out.new_empty(*out.shape[:-1], weight.shape[0])
         d_h0, d_weight, d_bias = torch.empty_like(h0), torch.empty_like(weight), weight.new_empty(weight.shape[0])
-        scratch = _unit_grads(weight, -(-out.shape[0] // ctx.kernel.chunk_rows))
+        scratch = _unit_grads(weight, -(-out.shape[0] // (CHUNK_BLOCKS * LANES)))
         addresses = map(_address, (grad, h0, out, weight, saved, d_gates, d_h0, d_weight, d_bias, scratch))
         ctx.kernel.lib.gru_backward(torch.get_num_threads(), out.shape[0], out.shape[1], *addresses)
         return None, d_gates, d_h0, d_weight, d_bias
@@ -205,7 +194,7 @@ def sequence(
 def _edge_forward(kernel: Kernel, edges, edge_gates, ends, h, weight, bias, keep: bool):
     graphs, n_edges = h.shape[0], h.shape[1]
     out, summed = torch.empty_like(h), h.new_empty(graphs, edges.n_nodes, h.shape[-1])
-    saved = _saved(kernel, h, graphs * kernel.blocks(n_edges), 1) if keep else None  # each graph starts a block
+    saved = _saved(h, graphs * _blocks(n_edges), 1) if keep else None  # each graph starts a block
     tensors = (edges.senders, edges.receivers, edge_gates, ends, h, weight, bias, out, summed, saved)
     kernel.lib.gru_edge_forward(torch.get_num_threads(), graphs, n_edges, edges.n_nodes, *map(_address, tensors))
     return out, summed, saved
