@@ -34,7 +34,6 @@ each other in values and gradients.
 from __future__ import annotations
 
 import ctypes
-import dataclasses
 import functools
 import hashlib
 import logging
@@ -65,15 +64,11 @@ KERNELS = [  # entry points of fused_gru.c: name, integer arguments, then pointe
 ]
 
 
-@dataclasses.dataclass(frozen=True)
-class Kernel:
-    """A build of ``fused_gru.c``: its entry points."""
-
-    lib: ctypes.CDLL
+Kernel = ctypes.CDLL  # a build of fused_gru.c, its entry points typed by ``library``
 
 
-def _blocks(rows: int) -> int:
-    return -(-rows // LANES)
+def _ceil_div(n: int, size: int) -> int:
+    return -(-n // size)
 
 
 @functools.cache
@@ -88,7 +83,7 @@ def library(hidden: int) -> Kernel | None:
     for name, counts, pointers in KERNELS:
         getattr(lib, name).argtypes = [_count] * counts + [_pointer] * pointers
         getattr(lib, name).restype = None
-    return Kernel(lib)
+    return lib
 
 
 def _build(hidden: int) -> Path:
@@ -149,8 +144,8 @@ def _saved(like: torch.Tensor, blocks: int, steps: int) -> torch.Tensor:
 def _forward(kernel: Kernel, gates, h0, weight, bias, keep: bool) -> tuple[torch.Tensor, torch.Tensor | None]:
     rows, steps, hidden = gates.shape[0], gates.shape[1], h0.shape[-1]
     out = h0.new_empty(rows, steps, hidden)
-    saved = _saved(h0, _blocks(rows), steps) if keep else None
-    kernel.lib.gru_forward(torch.get_num_threads(), rows, steps, *map(_address, (gates, h0, weight, bias, out, saved)))
+    saved = _saved(h0, _ceil_div(rows, LANES), steps) if keep else None
+    kernel.gru_forward(torch.get_num_threads(), rows, steps, *map(_address, (gates, h0, weight, bias, out, saved)))
     return out, saved
 
 
@@ -174,9 +169,9 @@ class _Sequence(torch.autograd.Function):
         grad = grad.contiguous()
         d_gates = out.new_empty(*out.shape[:-1], weight.shape[0])
         d_h0, d_weight, d_bias = torch.empty_like(h0), torch.empty_like(weight), weight.new_empty(weight.shape[0])
-        scratch = _unit_grads(weight, -(-out.shape[0] // (CHUNK_BLOCKS * LANES)))
+        scratch = _unit_grads(weight, _ceil_div(out.shape[0], CHUNK_BLOCKS * LANES))
         addresses = map(_address, (grad, h0, out, weight, saved, d_gates, d_h0, d_weight, d_bias, scratch))
-        ctx.kernel.lib.gru_backward(torch.get_num_threads(), out.shape[0], out.shape[1], *addresses)
+        ctx.kernel.gru_backward(torch.get_num_threads(), out.shape[0], out.shape[1], *addresses)
         return None, d_gates, d_h0, d_weight, d_bias
 
 
@@ -194,9 +189,9 @@ def sequence(
 def _edge_forward(kernel: Kernel, edges, edge_gates, ends, h, weight, bias, keep: bool):
     graphs, n_edges = h.shape[0], h.shape[1]
     out, summed = torch.empty_like(h), h.new_empty(graphs, edges.n_nodes, h.shape[-1])
-    saved = _saved(h, graphs * _blocks(n_edges), 1) if keep else None  # each graph starts a block
+    saved = _saved(h, graphs * _ceil_div(n_edges, LANES), 1) if keep else None  # each graph starts a block
     tensors = (edges.senders, edges.receivers, edge_gates, ends, h, weight, bias, out, summed, saved)
-    kernel.lib.gru_edge_forward(torch.get_num_threads(), graphs, n_edges, edges.n_nodes, *map(_address, tensors))
+    kernel.gru_edge_forward(torch.get_num_threads(), graphs, n_edges, edges.n_nodes, *map(_address, tensors))
     return out, summed, saved
 
 
@@ -224,7 +219,7 @@ class _EdgeStep(torch.autograd.Function):
         outputs = (d_edge_gates, d_ends, d_h, d_weight, d_bias)
         scratch = _unit_grads(weight, h.shape[0])  # named: a tensor only the map's tuple held would be freed
         addresses = map(_address, (*tensors, *outputs, scratch))  # when the map is exhausted, before the call
-        ctx.kernel.lib.gru_edge_backward(torch.get_num_threads(), h.shape[0], h.shape[1], edges.n_nodes, *addresses)
+        ctx.kernel.gru_edge_backward(torch.get_num_threads(), h.shape[0], h.shape[1], edges.n_nodes, *addresses)
         return None, None, *outputs
 
 
