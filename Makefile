@@ -13,9 +13,10 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q -e ".[dev]"
 	touch $(STAMP)
 
-# Table 2 at the default scale (all four models, data generated on demand), then the report.
+# Table 2 at the default scale as committed in results/elastic_beam/table2.md (all four
+# models, three seeds; data generated on demand), then the report, which says where it wrote.
 run: $(STAMP)
-	$(PY) -m src.run experiment=table2
+	$(PY) -m src.run sweeps=seeds experiment=table2
 	$(PY) -m src.report
 
 # Everything in results/ at the default scale: Tables 2, 3, 5 and 6 and the studies (three

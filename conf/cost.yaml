@@ -3,10 +3,10 @@
 # the scene (results/runs/<scene>/<scale>/) goes beside them with its training time, rollout
 # time per step and rollout RMSE. Writes results/<scene>/cost[_<scale>].{md,csv,png}.
 defaults:
-  - paths: default
+  - paths
   - data: elastic_beam
   - scale: default
-  - data/scale: ${data}_${scale}
+  - scale/${data}/${scale}
   - _self_
   - override hydra/job_logging: stdout
   - override hydra/hydra_logging: none

@@ -1,9 +1,9 @@
 # `python -m src.generate data=<scene> scale=<tiny|default|paper>`: make a scene's data sets.
 defaults:
-  - paths: default
+  - paths
   - data: elastic_beam
   - scale: default
-  - data/scale: ${data}_${scale}   # the scene's sizes at this scale
+  - scale/${data}/${scale}        # the scene's sizes at this scale
   - _self_
   - override hydra/job_logging: stdout
   - override hydra/hydra_logging: none

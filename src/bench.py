@@ -30,32 +30,20 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import torch
-from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig, OmegaConf, open_dict
 from torch.utils._python_dispatch import TorchDispatchMode
 
 from src import provenance
 from src.atomic import write_text
-from src.cli import CONFIG_ERRORS, one_line, positive_int, user_errors
+from src.cli import positive_int, user_errors
+from src.config import CONFIG_ERRORS, compose, one_line
 from src.data.store import ensure_split
 from src.errors import ConfigError
 from src.reports.bench import read_bench_csv, write_bench_summary
 
-CONF = provenance.ROOT / "conf"
-
-
-def compose_config(name: str, overrides: list[str]) -> DictConfig:
-    """The composed config; an unknown group option or key is a one-line error here, as the
-    commands that Hydra runs itself report it."""
-    with initialize_config_dir(str(CONF), version_base="1.3"):
-        try:
-            return compose(name, overrides=overrides)
-        except CONFIG_ERRORS as exc:
-            raise ConfigError(one_line(exc)) from None
-
 
 def bench_generate(overrides: list[str], options: argparse.Namespace) -> pd.DataFrame:
-    cfg = compose_config("generate", ["data=elastic_beam", "scale=paper", *overrides])
+    cfg = compose("generate", ["data=elastic_beam", "scale=paper", *overrides])
     rows = []
     with tempfile.TemporaryDirectory() as scratch:
         with open_dict(cfg):
@@ -189,7 +177,7 @@ def untrained_model(defaults: list[str], overrides: list[str], device: torch.dev
 
 
 def run_config(defaults: list[str], overrides: list[str]) -> DictConfig:
-    return compose_config("run", [*defaults, "scale=default", "paths.output_dir=.", *overrides])
+    return compose("run", [*defaults, "scale=default", "paths.output_dir=.", *overrides])
 
 
 def best_seconds(*runs, repeats: int = 3, device: torch.device | None = None) -> list[float]:

@@ -9,15 +9,13 @@ import sys
 from typing import Any, Callable, TypeVar
 
 import hydra
-from hydra.errors import HydraException
-from omegaconf.errors import OmegaConfBaseException
+from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 
-from src import provenance
+from src.config import CONF, CONFIG_ERRORS, check_composition, one_line
 from src.errors import ConfigError, HarnessError
 
 T = TypeVar("T")
-
-CONFIG_ERRORS = (HydraException, OmegaConfBaseException)  # unknown option or key, bad override syntax
 
 
 def user_errors(fn: Callable[..., T]) -> Callable[..., T]:
@@ -37,7 +35,8 @@ def command(config_name: str) -> Callable[[Callable[[Any], T]], Callable[[], T |
     """``@hydra.main`` on ``conf/<config_name>.yaml`` for a task, with the task's
     HarnessErrors and Hydra's own config errors each reported in one line. Hydra would
     print its config errors in several lines with a hint about HYDRA_FULL_ERROR; a user who
-    sets that variable gets Hydra's full report as usual."""
+    sets that variable gets Hydra's full report as usual. In a multirun a failed job does
+    not stop the others: Hydra runs them all, then raises the first failure, reported here."""
 
     def wrap(task: Callable[[Any], T]) -> Callable[[], T | None]:
         full_report = {"asked": False}
@@ -45,26 +44,30 @@ def command(config_name: str) -> Callable[[Callable[[Any], T]], Callable[[], T |
         @functools.wraps(task)
         def job(cfg: Any) -> T:
             # Config errors met inside the task (a network's constructor refusing its
-            # arguments at instantiation) would otherwise come with Hydra's own line about the job.
+            # arguments at instantiation) are reported as the task's own.
             try:
+                check_composition(cfg)
                 return task(cfg)
             except CONFIG_ERRORS as exc:
                 if full_report["asked"]:
                     raise
-                raise ConfigError(one_line(exc)) from None
+                error: HarnessError = ConfigError(one_line(exc))
+            except HarnessError as exc:
+                error = exc
+            if HydraConfig.get().mode == RunMode.MULTIRUN:
+                raise error  # Hydra names the job in a line of its own and goes on with the others
+            _refuse(str(error))  # a single run: one line, not Hydra's second one about the job
 
-        hydra_main = hydra.main(
-            version_base="1.3", config_path=str(provenance.ROOT / "conf"), config_name=config_name
-        )(user_errors(job))
+        hydra_main = hydra.main(version_base="1.3", config_path=str(CONF), config_name=config_name)(job)
 
         @functools.wraps(task)
         def main() -> T | None:
             full_report["asked"] = bool(os.environ.get("HYDRA_FULL_ERROR"))
             if full_report["asked"]:
-                return hydra_main()
+                return user_errors(hydra_main)()
             os.environ["HYDRA_FULL_ERROR"] = "1"  # Hydra raises its errors instead of printing them
             try:
-                return hydra_main()
+                return user_errors(hydra_main)()
             except CONFIG_ERRORS as exc:
                 _refuse(one_line(exc))
             finally:
@@ -73,15 +76,6 @@ def command(config_name: str) -> Callable[[Callable[[Any], T]], Callable[[], T |
         return main
 
     return wrap
-
-
-def one_line(exc: BaseException) -> str:
-    """A Hydra or OmegaConf error's message, with the OmegaConf error it wraps (which names
-    the key), in one line and without the config search path Hydra appends."""
-    parts = [str(exc)]
-    if isinstance(exc.__cause__, OmegaConfBaseException):
-        parts.append(str(exc.__cause__))
-    return " ".join(" ".join(parts).split("Config search path")[0].split())
 
 
 def positive_int(text: str) -> int:

@@ -1,6 +1,9 @@
-"""Every table, study and figure from the runs under results/runs/, and results/README.md.
+"""Every table, study and figure from the runs under results/runs/, and results/README.md;
+or one table of the runs of one sweep or folder.
 
     python -m src.report [--runs results/runs] [--out results] [--data-dir data]
+    python -m src.report results/runs/multirun/<time>     # a sweep's runs: summary.{md,csv} there
+    python -m src.report <folder of runs> [--out <folder>]
 
 The paper's tables per scene and scale (src/reports/tables.py) with their vibration-
 pattern errors (src/reports/vibration.py), each study's table and
@@ -20,21 +23,28 @@ from src.errors import DataError
 from src.reports.bench import write_bench_summary
 from src.reports.figures import write_figures
 from src.reports.index import write_index
-from src.reports.studies import setting, swept_key, write_studies
+from src.reports.studies import setting, swept_key, write_studies, write_summary
 from src.reports.tables import DISPLACEMENT, collect, write_tables
 from src.reports.vibration import write_vibration
+from src.run_folder import sweep_runs
 
 
 @user_errors
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m src.report", description=__doc__.splitlines()[0])
+    parser.add_argument("folder", type=Path, nargs="?", help="one sweep's folder (results/runs/multirun/<time>, "
+                        "its multirun.yaml beside) or any folder of runs: one table of them, summary.{md,csv}")
     parser.add_argument("--runs", type=Path, default=provenance.ROOT / "results" / "runs")
-    parser.add_argument("--out", type=Path, default=provenance.ROOT / "results")
+    parser.add_argument("--out", type=Path, default=None, help="where to write (default: results/, or the folder)")
     parser.add_argument("--data-dir", default=None, help="where the runs' data sets are (default: each run's own)")
     parser.add_argument("--vibration-active", type=fraction, default=0.1,
                         help="vibration errors count signals moving with at least this x the largest RMS")
     parser.add_argument("--psd-bands", type=positive_int, default=3, help="frequency bands of the spectral-power error")
     args = parser.parse_args(argv)
+    if args.folder is not None:
+        summarise_folder(args.folder, args.out or args.folder)
+        return
+    args.out = args.out or provenance.ROOT / "results"
     df, incomplete = collect(args.runs)
     if df.empty:
         raise DataError(f"no completed runs (metrics.json) under {args.runs}")
@@ -45,7 +55,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f"wrote {path}")
     for path in write_studies(df, incomplete, args.out):
         print(f"wrote {path}")
-    runs = df[df["quantity"] == DISPLACEMENT]
+    runs = df[(df["quantity"] == DISPLACEMENT) & (df["paper"] | df["study"].notna())]
     for (study, scene, scale), group in runs.groupby([runs["study"].fillna(""), "scene", "scale"]):
         folder = args.out / "studies" / study if study else args.out / scene
         suffix = f"_{scene}_{scale}" if study else ("" if scale == "default" else f"_{scale}")
@@ -59,6 +69,28 @@ def main(argv: list[str] | None = None) -> None:
     if any((args.out / "bench").glob("*.csv")):
         print(f"wrote {write_bench_summary(args.out / 'bench')}")
     print(f"wrote {write_index(args.out)}")
+    others = df.loc[~df["paper"] & df["study"].isna(), "run_dir"].unique()
+    if len(others):
+        print(f"left out of the paper's tables: {len(others)} runs given values of their own on the command line "
+              "(one table of them: python -m src.report <their sweep's folder, results/runs/multirun/...>)")
+    report_incomplete(incomplete)
+
+
+def summarise_folder(folder: Path, out: Path) -> None:
+    """One table of a sweep's runs (listed in its record) or of every run in ``folder``."""
+    if not folder.is_dir():
+        raise DataError(f"{folder}: no such folder")
+    runs = sweep_runs(folder) if (folder / "multirun.yaml").exists() else folder
+    df, incomplete = collect(runs)
+    if df.empty:
+        raise DataError(f"no completed runs (metrics.json) in {folder}")
+    for path in write_summary(df, incomplete, out / "summary", f"`python -m src.report {folder}`"):
+        print(f"wrote {path}")
+    print((out / "summary.md").read_text())
+    report_incomplete(incomplete)
+
+
+def report_incomplete(incomplete: list[str]) -> None:
     for job in incomplete:
         state = "unreadable" if (Path(job) / "metrics.json").exists() else "no"
         print(f"incomplete ({state} metrics.json): {job}")

@@ -17,6 +17,7 @@ import torch
 from src.data.datamodule import Trajectories
 from src.kinematics import integrate
 from src.models.groups import graphs_per_block
+from src.progress import progress
 
 Prediction = tuple[torch.Tensor, dict[str, torch.Tensor]]  # displacements, extra targets
 
@@ -93,7 +94,7 @@ def rollout(module, data: Trajectories, start: int, steps: int) -> Prediction:
     d = data.displacement[:, start - 2 : start + 1].clone()
     hidden = _start_hidden(module, data, start)
     out, extras = [], {name: [] for name in module.targets}
-    for k in range(steps):
+    for k in progress(range(steps), "rollout"):
         raw, hidden = module.net.step(module.step_inputs(d, _loads(data, start + k)), hidden)
         accel, extra = module.split_outputs(raw)
         nxt = torch.where(g.fixed, data.displacement[:, start + k + 1], integrate(d[:, 1], d[:, 2], accel, g.dt))

@@ -22,6 +22,7 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from hydra.utils import instantiate
+from lightning.pytorch.utilities import rank_zero_only
 from omegaconf import DictConfig, OmegaConf
 
 from src import provenance
@@ -33,7 +34,7 @@ from src.data.datamodule import TrajectoryDataModule
 from src.errors import ConfigError, UndefinedCombination
 from src.evaluate import check_eval, check_horizons, evaluate
 from src.models.module import SimulatorModule
-from src.run_folder import read_metrics
+from src.run_folder import config_hash, held, read_metrics, result_overrides
 
 log = logging.getLogger(__name__)
 
@@ -41,7 +42,7 @@ log = logging.getLogger(__name__)
 def check_combination(cfg: DictConfig) -> None:
     """Refuse model / ablation / scene combinations the paper does not define."""
     ablation = cfg.ablation
-    if cfg.model.name not in ablation.applies_to:
+    if ablation.applies_to is not None and cfg.model.name not in ablation.applies_to:
         raise UndefinedCombination(
             f"ablation={ablation.name} modifies {', '.join(ablation.applies_to)}; "
             f"model={cfg.model.name} has no edge hidden state or force loss to ablate"
@@ -59,7 +60,7 @@ def check_values(cfg: DictConfig) -> None:
     non_negative_value(cfg.seed, "seed", integer=True)
     if cfg.threads is not None:
         non_negative_value(cfg.threads, "threads", integer=True)  # 0 or null: torch's default
-    for key in ("max_steps", "val_every", "stride", "val_horizon"):
+    for key in ("max_steps", "val_every", "log_every", "stride", "val_horizon"):
         positive(cfg.train, key, "train", integer=True)
     for key in ("lr_start", "lr_end"):
         positive(cfg.train, key, "train")
@@ -101,36 +102,6 @@ def signature(cfg: DictConfig, dm: TrajectoryDataModule) -> dict[str, Any]:
     }
 
 
-def config_hash(cfg: DictConfig | dict[str, Any], ignore: tuple[str, ...] = ()) -> str:
-    """Hash of everything in a run's config that can change its results, from the config
-    or its resolved form as ``metrics.json`` stores it. Values under one of ``paths``'
-    folders (the trainer's, the logger's and the checkpoints') count by their place
-    inside it, so a run folder moved elsewhere (a results folder copied to another
-    clone, a study's folders rearranged) is still the same run."""
-    resolved = cfg if isinstance(cfg, dict) else OmegaConf.to_container(cfg, resolve=True)
-    # Longest first: the run's own folder lies inside the results folder, which lies inside the root.
-    folders = [(str(v).rstrip("/"), k) for k, v in resolved.get("paths", {}).items() if str(v or "").rstrip("/")]
-    folders.sort(key=lambda f: -len(f[0]))
-
-    def located(value: Any) -> Any:
-        if isinstance(value, dict):
-            return {k: located(v) for k, v in value.items()}
-        if isinstance(value, list):
-            return [located(v) for v in value]
-        if isinstance(value, str):
-            for folder, name in folders:
-                if value == folder or value.startswith(folder + "/"):
-                    return f"<{name}>" + value[len(folder) :]
-        return value
-
-    kept = {k: located(v) for k, v in resolved.items() if k not in (*_NOT_RESULTS, *ignore)}
-    return hashlib.sha256(json.dumps(kept, sort_keys=True, default=str).encode()).hexdigest()[:16]
-
-
-# Keys that say where or how fast a run goes, not what it computes.
-_NOT_RESULTS = ("paths", "threads", "ckpt_path", "overwrite")
-
-
 def check_checkpoint(path: str, expected: dict[str, Any]) -> None:
     try:
         stored = torch.load(path, map_location="cpu", weights_only=False)["hyper_parameters"]["signature"]
@@ -144,20 +115,18 @@ def check_checkpoint(path: str, expected: dict[str, Any]) -> None:
 
 
 def finished(out: Path, cfg: DictConfig, full_hash: str) -> dict[str, Any] | None:
-    """The metrics of a completed run of this very config in ``out``, if any; a
-    completed run of another config there is refused rather than overwritten."""
+    """The metrics of a completed run of this very config in ``out``, if any. A completed
+    run of another config there (a folder given by hand: hydra.run.dir=...) is refused
+    rather than overwritten or taken for this one."""
     path = out / "metrics.json"
     if not path.exists() or cfg.overwrite:
         return None
     previous = read_metrics(path)
-    # From the stored config, not its stored hash: runs written before the hash ignored
-    # the folders' location still count as the same config.
-    stored = config_hash(previous["config"]) if "config" in previous else previous.get("config_hash")
-    if stored == full_hash:
+    if previous.get("config_hash") == full_hash:
         return previous
     raise ConfigError(
-        f"{out} holds a finished run of another config (config_hash {stored} != {full_hash}); "
-        "choose another folder (hydra.run.dir=...) or pass overwrite=true"
+        f"{out} holds a finished run of another config (config_hash {previous.get('config_hash')} != {full_hash}); "
+        "choose another folder or pass overwrite=true"
     )
 
 
@@ -169,32 +138,15 @@ def eval_split(cfg: DictConfig) -> str:
     return split
 
 
-def swept_overrides(task: list[str], params: dict | None) -> list[str]:
-    """The command-line overrides of a multirun job that set a swept key, sorted."""
-    keys = set(params or {})
-    return sorted(o for o in task if o.split("=", 1)[0].lstrip("+~") in keys)
-
-
-def swept_dirname(task: list[str], params: dict | None) -> str:
-    """A study setting's folder name: its swept values but the seed, which names a folder
-    of its own inside it (conf/sweeps/layout/study.yaml)."""
-    values = swept_overrides(task, {k: v for k, v in (params or {}).items() if k != "seed"})
-    return ",".join(values).replace("/", "_") or "default"
-
-
-OmegaConf.register_new_resolver("swept", swept_dirname, replace=True)
-
-
-def sweep_settings(cfg: DictConfig) -> dict[str, Any] | None:
-    """Which sweep this run belongs to and its swept values, for the report's aggregation."""
+def sweep_settings(cfg: DictConfig) -> dict[str, Any]:
+    """The command-line values that made this run (its sweep's and any other) and the sweep
+    it belongs to, for the report's aggregation."""
     if not HydraConfig.initialized():
-        return None
+        return {"overrides": {}, "sweep": None}
     hydra_cfg = HydraConfig.get()
     name = hydra_cfg.runtime.choices.get("sweeps")
-    if not name:
-        return None
-    values = dict(o.split("=", 1) for o in swept_overrides(hydra_cfg.overrides.task, hydra_cfg.sweeper.params))
-    return {"name": name, "values": values, "x": cfg.sweep.x, "label": cfg.sweep.label}
+    sweep = {"name": name, "study": bool(cfg.sweep.study), "x": cfg.sweep.x, "label": cfg.sweep.label} if name else None
+    return {"overrides": result_overrides(list(hydra_cfg.overrides.task)), "sweep": sweep}
 
 
 def build_module(cfg: DictConfig, dm: TrajectoryDataModule, train_config: str = "") -> SimulatorModule:
@@ -227,6 +179,14 @@ def train_and_evaluate(cfg: DictConfig) -> dict[str, Any]:
     if previous is not None:
         log.info(f"already finished: {out / 'metrics.json'}")
         return previous
+    if rank_zero_only.rank != 0:  # a DDP process Lightning started: rank 0 holds the folder
+        return train(cfg, out, full_hash)
+    with held(out):
+        write_text(out / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
+        return train(cfg, out, full_hash)
+
+
+def train(cfg: DictConfig, out: Path, full_hash: str) -> dict[str, Any]:
     L.seed_everything(int(cfg.seed), workers=True)
     if cfg.threads:
         torch.set_num_threads(int(cfg.threads))
@@ -266,8 +226,8 @@ def train_and_evaluate(cfg: DictConfig) -> dict[str, Any]:
     best = trainer.checkpoint_callback.best_model_path if trainer.checkpoint_callback else ""
     if best:
         module = SimulatorModule.load_from_checkpoint(best, map_location="cpu")
-        module.attach(dm.graph)
     results = evaluate(module, dm.trajectories(cfg.eval.split), cfg.eval, cfg.data, out / "rollouts.h5")
+    log_test_metrics(trainer, results)
     metrics = {
         "scene": str(cfg.data.name),
         "scale": str(cfg.scale.name),
@@ -276,7 +236,7 @@ def train_and_evaluate(cfg: DictConfig) -> dict[str, Any]:
         "label": str(cfg.ablation.label or cfg.model.label),
         "seed": int(cfg.seed),
         "split": str(cfg.eval.split),
-        "sweep": sweep_settings(cfg),
+        **sweep_settings(cfg),
         **results,
         "train_seconds": train_seconds,
         "config_hash": full_hash,
@@ -305,20 +265,46 @@ def train_and_evaluate(cfg: DictConfig) -> dict[str, Any]:
     return metrics
 
 
+def log_test_metrics(trainer: L.Trainer, results: dict[str, Any]) -> None:
+    """The evaluation's errors through the run's loggers, as ``test/...`` at the last
+    training step (no number where the rollout diverged before a horizon)."""
+    metrics = {"test/one_step_rmse": results["one_step_rmse"]}
+    metrics |= {f"test/rollout_rmse_{h}": v for h, v in results["rollout_rmse"].items() if v is not None}
+    reference = results["reference"]
+    metrics["test/zero_acceleration/one_step_rmse"] = reference["one_step_rmse"]
+    metrics |= {f"test/zero_acceleration/rollout_rmse_{h}": v for h, v in reference["rollout_rmse"].items()}
+    if results["diverged_at"] is not None:
+        metrics["test/diverged_at"] = results["diverged_at"]
+    for logger in trainer.loggers:
+        logger.log_metrics(metrics, step=trainer.global_step)
+        logger.save()
+
+
+def log_to_run_folder() -> None:
+    """Lightning's messages and Python's warnings to the handlers Hydra configured, the
+    console and the run folder's run.log: Lightning, imported before logging was set up,
+    installed a console handler of its own and stopped its messages there."""
+    for name in ("lightning", "lightning.pytorch", "lightning.fabric"):
+        logger = logging.getLogger(name)
+        for handler in list(logger.handlers):
+            logger.removeHandler(handler)
+        logger.propagate = True
+    logging.captureWarnings(True)
+
+
 @command("run")
 def main(cfg: DictConfig) -> float | None:
-    multirun = HydraConfig.get().mode == RunMode.MULTIRUN
+    log_to_run_folder()
     try:
         metrics = train_and_evaluate(cfg)
-    except ConfigError as exc:
-        if not multirun:
+    except UndefinedCombination as exc:
+        if HydraConfig.get().mode != RunMode.MULTIRUN:
             raise
-        # One refused job must not stop the others. Only an undefined combination marks
-        # its folder: a folder refused for holding another config's finished run keeps
-        # that run visible to the report.
+        # A grid's undefined cell (Baseline I with a Piers ablation) is no lost job: it is
+        # skipped, and its folder says why. Any other refused job fails the sweep once
+        # every job has run (src.cli.command).
         log.warning(f"skipped: {exc}")
-        if isinstance(exc, UndefinedCombination):
-            write_text(Path(cfg.paths.output_dir) / "skipped.txt", f"{exc}\n")
+        write_text(Path(cfg.paths.output_dir) / "skipped.txt", f"{exc}\n")
         return None
     if not metrics:  # a DDP process other than rank 0
         return None

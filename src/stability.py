@@ -3,7 +3,7 @@
     python -m src.stability data=plate [scale=default]
 
 For every finished table run of the scene and scale (its best checkpoint), and every case
-of conf/stability/<scene>.yaml (loads 3 x and 10 x, a stiffer material, no damping): the
+of conf/stability.yaml stress_cases (loads 3 x and 10 x, a stiffer material, no damping): the
 test split regenerated with that change and long enough for ``horizon_factor`` x the
 longest report horizon, a rollout from step 2, and the step at which it diverges (NaN,
 Inf, or off by more than ``eval.divergence_factor`` x the largest true displacement).
@@ -62,7 +62,7 @@ def stressed(data: DictConfig, case: DictConfig, name: str, steps: int) -> DictC
 def _existing(cfg: DictConfig, key: str, case: str) -> Any:
     value = OmegaConf.select(cfg, key, default=None)
     if value is None:
-        raise ConfigError(f"cases.{case}: data={cfg.name} has no key {key}")
+        raise ConfigError(f"stress_cases.{cfg.name}.{case}: data={cfg.name} has no key {key}")
     return value
 
 
@@ -75,6 +75,12 @@ def solver_cell(data_cfg: DictConfig, data_set) -> str:
     error = scene.energy_error(data_cfg, np.asarray(data_set[scene.FORCING], dtype=np.float64))
     balance = "energy balance not tracked (plastic)" if error is None else f"energy balance within {error:.1e}"
     return f"substep {step:.3g} s ({substeps} per data step), finite, {balance}"
+
+
+def stress_cases(cfg: DictConfig) -> DictConfig:
+    if cfg.data.name not in cfg.stress_cases:
+        raise ConfigError(f"data={cfg.data.name} has no stress cases (conf/stability.yaml stress_cases)")
+    return cfg.stress_cases[cfg.data.name]
 
 
 def stress_horizon(cfg: DictConfig) -> int:
@@ -109,18 +115,19 @@ def run_case(
 @command("stability")
 def main(cfg: DictConfig) -> None:
     horizon = stress_horizon(cfg)  # its values checked before any run is read
+    cases = stress_cases(cfg)
     runs = table_runs(cfg.paths.results_dir, cfg.data.name, cfg.scale.name)
     models = {
         run["row"]: load_trained(run["dir"] / "checkpoints" / run["best_checkpoint"])
         for run in runs
     }
-    table = pd.DataFrame({name: run_case(cfg, name, case, models, horizon) for name, case in cfg.cases.items()})
+    table = pd.DataFrame({name: run_case(cfg, name, case, models, horizon) for name, case in cases.items()})
     table.index.name = "Model"
     scale = str(cfg.scale.name)
     stem = "stability" if scale == "default" else f"stability_{scale}"
     base = Path(cfg.paths.results_dir) / str(cfg.data.name) / stem
     write_text(base.with_suffix(".csv"), table.to_csv())
-    changes = "; ".join(f"{n}: {OmegaConf.to_container(c)}" for n, c in cfg.cases.items())
+    changes = "; ".join(f"{n}: {OmegaConf.to_container(c)}" for n, c in cases.items())
     lines = [
         f"# Stability under stress cases: {cfg.data.name} ({scale} scale)",
         "",

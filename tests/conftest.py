@@ -10,11 +10,10 @@ from types import ModuleType
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig, open_dict
 
-from src.provenance import ROOT
+from src.config import compose
 
 
 def pytest_configure(config: pytest.Config) -> None:
@@ -29,8 +28,7 @@ def pytest_configure(config: pytest.Config) -> None:
 def compose_config(
     name: str = "generate", overrides: list[str] | None = None, return_hydra_config: bool = False
 ) -> DictConfig:
-    with initialize_config_dir(str(ROOT / "conf"), version_base="1.3"):
-        return compose(name, overrides=overrides or [], return_hydra_config=return_hydra_config)
+    return compose(name, overrides or [], return_hydra_config)
 
 
 def call_main(module: ModuleType, argv: list[str], monkeypatch: pytest.MonkeyPatch) -> int:

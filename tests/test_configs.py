@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import itertools
+import subprocess
+import sys
 
 import pytest
 from omegaconf import OmegaConf
 
+import src.run
 from src.errors import ConfigError
 from src.provenance import ROOT
 from src.run import check_combination, check_values
-from tests.conftest import compose_config
+from tests.conftest import compose_config, invoke
 
 SCENES = sorted(p.stem for p in (ROOT / "conf" / "data").glob("*.yaml"))
 MODELS = sorted(p.stem for p in (ROOT / "conf" / "model").glob("*.yaml"))
@@ -21,7 +24,8 @@ EXPERIMENTS = sorted(p.stem for p in (ROOT / "conf" / "experiment").glob("*.yaml
 
 def defined(model: str, ablation: str, scene_cfg) -> bool:
     cfg = compose_config("run", [f"model={model}", f"ablation={ablation}", f"data={scene_cfg}", "paths.output_dir=/x"])
-    return model in cfg.ablation.applies_to and (not cfg.ablation.needs_edge_forces or cfg.data.edge_forces)
+    applies = cfg.ablation.applies_to is None or model in cfg.ablation.applies_to
+    return applies and (not cfg.ablation.needs_edge_forces or cfg.data.edge_forces)
 
 
 @pytest.mark.parametrize("scene, scale", list(itertools.product(SCENES, SCALES)))
@@ -93,7 +97,7 @@ def test_paper_scale_carries_the_paper_hyperparameters():
     assert baseline.model.net.message_passing == 10 and baseline.model.window == 1
 
 
-GROUPS = ("trainer", "launcher", "callbacks", "logger")
+GROUPS = ("trainer", "launcher", "logger")
 OPTIONS = [(g, p.stem) for g in GROUPS for p in (ROOT / "conf" / g).glob("*.yaml")]
 
 
@@ -102,3 +106,49 @@ def test_every_trainer_launcher_callback_and_logger_option_composes(group, optio
     cfg = compose_config("run", [f"{group}={option}", "paths.output_dir=/x"], return_hydra_config=True)
     assert cfg.hydra.runtime.choices[group] == option
     OmegaConf.to_container(cfg.trainer, resolve=True, throw_on_missing=True)
+
+
+USER_GROUPS = ["data", "scale", "model", "ablation", "experiment", "sweeps", "trainer", "logger", "launcher"]
+
+
+def test_help_lists_the_groups_a_user_chooses_and_no_other():
+    done = subprocess.run([sys.executable, "-m", "src.run", "--help"], cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode == 0
+    listed = done.stdout.split("== Config groups (group=option) ==")[1].split("==")[0].split()
+    groups = [word[:-1] for word in listed if word.endswith(":")]
+    assert groups == USER_GROUPS
+    assert "sweeps: global_attributes, message_passing, seeds" in done.stdout  # the top-level sweeps/ folder
+
+
+@pytest.mark.parametrize("override, message", [
+    ("data/scale=cloth_tiny", "Could not override 'data/scale'"),
+    ("scale/cloth=tiny", "Could not override 'scale/cloth'"),
+    ("+scale/cloth=tiny", "the sizes of data=cloth are mixed into data=plate"),
+])
+def test_another_scenes_sizes_cannot_be_chosen(override, message, monkeypatch, capsys, tmp_path):
+    code, err = invoke(src.run, ["data=plate", override, f"hydra.run.dir={tmp_path}"], monkeypatch, capsys)
+    assert code == 2 and message in err and len(err.strip().splitlines()) == 1
+    assert [p.name for p in tmp_path.iterdir()] in ([], [".hydra"])  # refused before the run began
+
+
+def test_a_models_settings_follow_the_scene_and_scale_and_the_command_line_wins():
+    def model(*overrides):
+        return compose_config("run", [*overrides, "paths.output_dir=/x"]).model
+
+    assert (model().window, model().batch_size) == (50, 32)  # the beam at the default scale
+    assert (model("scale=paper").window, model("scale=paper").batch_size) == (1000, 1)
+    assert model("data=plate").net.message_passing == 5 and model("data=plate", "scale=paper").net.message_passing == 20
+    assert list(model("data=cloth").features.node) == ["velocity", "node_type"]
+    assert model("data=plate", "model.window=7").window == 7
+    assert model("model=baseline1", "data=flag_simple").net.message_passing == 15  # flag_simple's own entry
+    assert model("model=baseline1", "data=cloth").noise.std == 0.1  # from `all`
+
+
+def test_make_run_regenerates_the_committed_table_with_its_seeds():
+    committed = (ROOT / "results" / "elastic_beam" / "table2.md").read_text()
+    command = committed.split("- command: `")[1].split("`")[0]  # python -m src.run sweeps=seeds experiment=table2 ...
+    recipe = (ROOT / "Makefile").read_text().split("\nrun:")[1].split("\n\n")[0]
+    made = next(line.strip() for line in recipe.splitlines() if "src.run" in line)
+    assert made.replace("$(PY)", "python") + " scale=default" == command
+    seeds = compose_config("run", ["sweeps=seeds", "experiment=table2"], return_hydra_config=True).hydra.sweeper.params
+    assert seeds.seed == "0,1,2" and "| Piers" in committed and "seeds" in committed

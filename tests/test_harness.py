@@ -85,6 +85,36 @@ def test_every_model_trains_rolls_out_and_writes_metrics(finished_runs):
         assert (out / "checkpoints" / "last.ckpt").exists() and list((out / "tensorboard").iterdir())
 
 
+def test_metrics_are_logged_under_lightnings_usual_names(finished_runs):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    cfg, metrics, out = finished_runs["Piers"]
+    events = EventAccumulator(str(out / "tensorboard"))
+    events.Reload()
+    tags = set(events.Tags()["scalars"])
+    assert {"train/loss", "train/loss_acceleration", "train/loss_force", "val/loss", "val/rollout_rmse"} <= tags
+    assert not any(tag.endswith("/acc") for tag in tags)  # no loss logged as if it were an accuracy
+    # The test split's errors through the same logger, as metrics.json has them.
+    [one_step] = events.Scalars("test/one_step_rmse")
+    assert one_step.value == pytest.approx(metrics["one_step_rmse"]) and one_step.step == cfg.train.max_steps
+    finite = {h for h, v in metrics["rollout_rmse"].items() if v is not None}
+    assert {t for t in tags if t.startswith("test/rollout_rmse_")} == {f"test/rollout_rmse_{h}" for h in finite}
+    assert "test/zero_acceleration/one_step_rmse" in tags
+
+
+def test_progress_bars_are_shown_at_a_terminal_only(monkeypatch):
+    from src.progress import interactive
+
+    monkeypatch.delenv("CI", raising=False)
+    monkeypatch.setattr(sys.stdout, "isatty", lambda: True)
+    assert interactive()
+    monkeypatch.setenv("CI", "true")
+    assert not interactive()
+    monkeypatch.delenv("CI")
+    monkeypatch.setattr(sys.stdout, "isatty", lambda: False)
+    assert not interactive() and compose_config("run", ["paths.output_dir=/x"]).trainer.enable_progress_bar is False
+
+
 def test_fixed_degrees_of_freedom_stay_fixed_in_rollouts(finished_runs):
     for _, (cfg, _, out) in finished_runs.items():
         with h5py.File(out / "rollouts.h5") as f:
@@ -124,14 +154,14 @@ def test_table_cells_say_how_many_seeds_diverged_before_a_horizon():
     assert table.loc["Baseline I", "100-step"] == "diverged at step 80 (1 of 3 seeds)"
     assert table.loc[REFERENCE, "100-step"] == "3.00"
     assert table.loc["Piers", "1-step"] == "0.20 ± 0.08" and table.loc["Piers", "train (s)"] == "20"
-    assert table["seeds"].tolist() == [3, 3, 3]
+    assert table["seeds"].tolist() == ["3", "3", "-"]  # the reference has no seeds
 
 
 def test_checkpoint_reloads_and_gives_the_same_predictions(finished_runs):
     cfg, metrics, out = finished_runs["Piers"]
     dm = datamodule(cfg)
+    # Self-contained: the checkpoint alone rolls out (it carries its graph).
     module = SimulatorModule.load_from_checkpoint(str(out / "checkpoints" / metrics["best_checkpoint"]))
-    module.attach(dm.graph)
     windows = rollout_windows(dm.trajectories("test"), list(cfg.eval.starts), max(cfg.eval.horizons))
     with h5py.File(out / "rollouts.h5") as f:
         saved = torch.from_numpy(f["prediction"][()])
@@ -238,7 +268,7 @@ def test_checkpoint_from_another_scene_or_feature_set_is_refused(finished_runs, 
 
 def test_impossible_window_or_horizon_is_refused(tmp_path, data_dir):
     with pytest.raises(ConfigError, match="window 500 needs trajectories of at least 503 steps"):
-        cfg = run_config(tmp_path, data_dir, "train.piers.window=500")
+        cfg = run_config(tmp_path, data_dir, "model.window=500")
         datamodule(cfg).train_dataloader()
     cfg = run_config(tmp_path, data_dir, "eval.horizons=[100]")
     with pytest.raises(ConfigError, match="eval.horizons up to 100"):
@@ -246,7 +276,7 @@ def test_impossible_window_or_horizon_is_refused(tmp_path, data_dir):
 
 
 def test_unknown_feature_name_is_refused(tmp_path, data_dir):
-    cfg = run_config(tmp_path, data_dir, "data.inputs.piers.node=[displacement,stress]")
+    cfg = run_config(tmp_path, data_dir, "model.features.node=[displacement,stress]")
     with pytest.raises(ConfigError, match="model.features.node names 'stress'"):
         build_module(cfg, datamodule(run_config(tmp_path, data_dir)))
 
@@ -296,26 +326,31 @@ def table2_multirun(results_dir, data_dir, max_steps, capsys) -> str:
 
 
 def test_table_experiment_runs_as_a_multirun_and_skips_undefined_pairs(tmp_path, data_dir, capsys):
+    def settings(pattern):  # the run folders' names without their hashes
+        return sorted(p.parent.parent.name.rsplit("-", 1)[0] for p in runs.glob(pattern))
+
     table2_multirun(tmp_path, data_dir, 2, capsys)
     runs = tmp_path / "runs" / "elastic_beam" / "tiny"
-    assert sorted(p.parent.parent.name for p in runs.glob("*/seed0/metrics.json")) == [
-        "baseline1-none",
-        "piers-no_force_loss",
-        "piers-none",
-        "piers-zero_hidden",
-    ]
-    assert sorted(p.parent.parent.name for p in runs.glob("*/seed0/skipped.txt")) == [
-        "baseline1-no_force_loss",
-        "baseline1-zero_hidden",
-    ]
-    # The same grid with another config: every finished folder refuses, and keeps its run
-    # visible to the report (no skipped marker beside it, metrics untouched).
+    models = ["baseline1-none", "piers-no_force_loss", "piers-none", "piers-zero_hidden"]
+    assert settings("*/seed0/metrics.json") == [f"{m},max_steps=2" for m in models]
+    undefined = ["baseline1-no_force_loss", "baseline1-zero_hidden"]
+    assert settings("*/seed0/skipped.txt") == [f"{m},max_steps=2" for m in undefined]
+    # The same grid with another config: runs of their own beside the first grid's, which
+    # stay as they were.
     before = {p: p.read_bytes() for p in runs.glob("*/seed0/metrics.json")}
-    assert "holds a finished run of another config" in table2_multirun(tmp_path, data_dir, 3, capsys)
-    assert {p: p.read_bytes() for p in runs.glob("*/seed0/metrics.json")} == before
-    assert len(list(runs.glob("*/seed0/skipped.txt"))) == 2
+    table2_multirun(tmp_path, data_dir, 3, capsys)
+    assert settings("*/seed0/metrics.json") == sorted(f"{m},max_steps={n}" for m in models for n in (2, 3))
+    assert {p: p.read_bytes() for p in before} == before
     table, _ = collect(tmp_path / "runs")
     assert sorted(set(table["label"]) - {REFERENCE}) == ["Baseline I", "Baseline II", "Baseline III", "Piers"]
+
+
+def test_a_folder_holding_another_configs_run_is_refused(tmp_path, data_dir):
+    train_and_evaluate(run_config(tmp_path, data_dir, "model=baseline1", "train.max_steps=2"))
+    before = (tmp_path / "metrics.json").read_bytes()
+    with pytest.raises(ConfigError, match="holds a finished run of another config"):
+        train_and_evaluate(run_config(tmp_path, data_dir, "model=baseline1", "train.max_steps=3"))
+    assert (tmp_path / "metrics.json").read_bytes() == before
 
 
 def test_runs_are_deterministic(tmp_path, data_dir):

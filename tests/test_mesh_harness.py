@@ -19,7 +19,7 @@ from tests.test_flag_simple import write_flag_set
 
 MODELS = {"Piers": ["model=piers"], "Baseline I": ["model=baseline1"], "Baseline II": ["model=piers",
                                                                                       "ablation=zero_hidden"]}
-FLAG_SIZES = ["train.piers.window=2", "train.val_horizon=2", "eval.horizons=[1,3]", "eval.starts=[2]"]
+FLAG_SIZES = ["model.window=2", "train.val_horizon=2", "eval.horizons=[1,3]", "eval.starts=[2]"]
 
 
 @pytest.fixture(scope="module")
@@ -107,7 +107,7 @@ def test_predictions_do_not_depend_on_node_numbering(mesh_runs, model):
     outputs = []
     cases = ((MeshGraph(*args), d, force), (permuted_graph(args, perm), d[:, :, perm], force[:, perm]))
     for graph, history, load in cases:
-        module.graph = graph
+        module.attach(graph)
         hidden = module.initial_hidden(None, d.shape[0])
         with torch.no_grad():
             outputs.append(module.net.step(module.step_inputs(history, load), hidden)[0])

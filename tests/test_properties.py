@@ -25,7 +25,7 @@ PHYSICS = {
 SIZES = [
     "data.steps=40", "data.splits.train.trajectories=2", "data.splits.valid.trajectories=1",
     "data.splits.test.trajectories=1", "data.splits.sine.trajectories=1", "train.max_steps=2", "train.val_every=1",
-    "train.val_horizon=5", "train.piers.window=5", "train.piers.batch_size=2", "eval.horizons=[5,10]",
+    "train.val_horizon=5", "model.window=5", "model.batch_size=2", "eval.horizons=[5,10]",
     "eval.starts=[2]",
 ]
 FAST = settings(max_examples=6, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))

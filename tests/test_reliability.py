@@ -95,7 +95,7 @@ def test_interrupted_multirun_reruns_only_unfinished_jobs(tmp_path, data_dir, ca
     run_main(src.run, *args)
     runs = tmp_path / "runs" / "elastic_beam" / "tiny"
     stamps = {p: p.stat().st_mtime_ns for p in runs.glob("*/seed0/metrics.json")}
-    lost = runs / "piers-zero_hidden" / "seed0" / "metrics.json"
+    [lost] = runs.glob("piers-zero_hidden,max_steps=2-*/seed0/metrics.json")
     lost.unlink()
     capsys.readouterr()
     run_main(src.run, *args)

@@ -29,12 +29,14 @@ def data(tmp_path_factory):
     return tmp_path_factory.mktemp("data")
 
 
-def test_joblib_launcher_runs_two_jobs_in_parallel_processes(data, tmp_path):
-    run("-m", "src.run", "-m", "launcher=joblib", "model=baseline1", "seed=0,1", "scale=tiny",
-        f"paths.results_dir={tmp_path}", f"paths.data_dir={data}")
-    runs = sorted((tmp_path / "runs").rglob("metrics.json"))
-    assert [json.loads(p.read_text())["seed"] for p in runs] == [0, 1]
-    assert all(json.loads(p.read_text())["threads"] == 1 for p in runs)
+def test_joblib_launcher_runs_two_jobs_in_parallel_processes_each_in_its_own_folder(data, tmp_path):
+    # A sweep over a key outside the folder names: both jobs start at once, in folders of their own.
+    run("-m", "src.run", "-m", "launcher=joblib", "model=piers", "data=elastic_beam", "train.max_steps=2,4",
+        "scale=tiny", f"paths.results_dir={tmp_path}", f"paths.data_dir={data}")
+    runs = [json.loads(p.read_text()) for p in sorted((tmp_path / "runs").rglob("metrics.json"))]
+    assert sorted(m["config"]["train"]["max_steps"] for m in runs) == [2, 4]
+    assert sorted(m["train_steps"] for m in runs) == [2, 4]
+    assert all(m["threads"] == 1 for m in runs)
 
 
 def test_slurm_launcher_composes_with_partition_gpus_and_time_from_config():

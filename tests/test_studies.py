@@ -24,7 +24,7 @@ from src.reports.studies import format_study, summarise_study
 from src.reports.tables import REFERENCE
 from tests.conftest import compose_config, invoke, run_main
 
-SWEEPS = sorted(p.stem for p in (ROOT / "conf" / "sweeps").glob("*.yaml"))
+SWEEPS = sorted(p.stem for p in (ROOT / "sweeps").glob("*.yaml"))
 STUDIES = {  # study -> (scene, number of settings at the tiny scale)
     "window_length": ("elastic_beam", 2),
     "message_passing": ("plate", 2),
@@ -65,7 +65,7 @@ def test_every_sweep_composes_as_a_multirun_of_keys_that_exist(sweep, scale):
 def test_study_values_depend_on_the_scale():
     values = {
         scale: compose_config("run", ["sweeps=window_length", f"scale={scale}"], return_hydra_config=True)
-        .hydra.sweeper.params["train.piers.window"]
+        .hydra.sweeper.params["model.window"]
         for scale in ("default", "paper")
     }
     assert values["paper"] == "100,250,500,1000,1500" and values["default"] != values["paper"]
@@ -85,17 +85,18 @@ def test_each_study_runs_and_aggregates_into_a_table_and_a_plot(studies, study):
     assert f"python -m src.run sweeps={study} data={scene} scale=tiny" in text and "- machine:" in text
     runs = list((root / "runs" / "sweeps" / study / scene / "tiny").glob("*/seed*/metrics.json"))
     assert len(runs) == settings
-    for path in runs:  # a setting's folder is named by its swept values alone, with one folder per seed
+    for path in runs:  # a setting's folder: model, ablation and the values it was given, then its hash
         metrics = json.loads(path.read_text())
         assert metrics["sweep"]["name"] == study and path.parent.name == f"seed{metrics['seed']}"
-        values = sorted(metrics["sweep"]["values"].items())
-        assert path.parent.parent.name == ",".join(f"{k}={v}" for k, v in values if k != "seed")
+        named = ",".join(f"{k.rsplit('.', 1)[-1]}={v}" for k, v in metrics["overrides"].items())
+        prefix = f"{metrics['model']}-{metrics['ablation']}" + (f",{named}" if named else "")
+        assert path.parent.parent.name.startswith(prefix + "-")
 
 
 def test_a_study_gives_mean_and_spread_over_seeds_and_how_many_diverged():
     def run(value, seed, rmse_100, diverged_at, label="Piers"):
-        return {"label": label, "seed": seed, "settings": {"train.piers.window": value, "seed": seed},
-                "sweep_x": "train.piers.window", "sweep_label": "window", "one_step_rmse": 1e-4 * (seed + 1),
+        return {"label": label, "seed": seed, "overrides": {"model.window": value}, "scene": "elastic_beam",
+                "scale": "tiny", "sweep_x": "model.window", "sweep_label": "window", "one_step_rmse": 1e-4 * (seed + 1),
                 100: rmse_100, "diverged_at": diverged_at, "train_seconds": 10.0 * (seed + 1),
                 "rollout_seconds_per_step": 1e-3, "solver_seconds_per_step": 2e-3}
 
@@ -170,10 +171,11 @@ def test_a_beam_keeps_its_bounds_at_equal_axes_without_a_warning(caplog):
 
 def test_a_command_line_value_wins_over_the_sweeps_own(studies, tmp_path):
     _, data = studies
-    run_main(src.run, "sweeps=window_length", "train.piers.window=7", "scale=tiny", f"paths.results_dir={tmp_path}",
+    run_main(src.run, "sweeps=window_length", "model.window=7", "scale=tiny", f"paths.results_dir={tmp_path}",
         f"paths.data_dir={data}")
     runs = list((tmp_path / "runs" / "sweeps" / "window_length").rglob("metrics.json"))
-    assert [p.parent.parent.name for p in runs] == ["train.piers.window=7"]
+    assert [json.loads(p.read_text())["overrides"] for p in runs] == [{"model.window": "7"}]
+    assert runs[0].parent.parent.name.startswith("piers-none,window=7-")
 
 
 def test_unknown_eval_split_is_refused_naming_the_key(studies, tmp_path, monkeypatch, capsys):
@@ -227,9 +229,9 @@ def test_a_stress_case_scales_lists_and_scalars_and_names_an_unknown_key():
     from src.stability import stressed
 
     data = compose_config("generate", ["data=plate", "scale=tiny"]).data
-    case = compose_config("stability", ["data=plate", "scale=tiny"]).cases
+    case = compose_config("stability", ["data=plate", "scale=tiny"]).stress_cases.plate
     louder = stressed(data, case.loads_10x, "loads_10x", 90)
     assert list(louder.loads.white_noise.force_std) == pytest.approx([0.03, 30.0]) and louder.steps == 90
     assert stressed(data, case.stiffer_material, "s", 90).material.youngs_modulus == pytest.approx(2.1e10)
-    with pytest.raises(ConfigError, match="cases.bad: data=plate has no key material.stiffness"):
+    with pytest.raises(ConfigError, match="stress_cases.plate.bad: data=plate has no key material.stiffness"):
         stressed(data, {"scale": {"material.stiffness": 2.0}}, "bad", 90)

@@ -66,7 +66,7 @@ def test_the_report_averages_the_seeds_that_stayed_finite_and_says_how_many(tmp_
         pred = signal(amplitude) if amplitude else np.full_like(signal(), np.nan)
         with h5py.File(run / "rollouts.h5", "w") as f:
             f["prediction"], f["ground_truth"] = pred, signal()
-        runs.append({"study": None, "quantity": DISPLACEMENT, "label": "Baseline I", "scene": "plate",
+        runs.append({"study": None, "paper": True, "quantity": DISPLACEMENT, "label": "Baseline I", "scene": "plate",
                      "scale": "tiny", "table": "table5", "seed": seed, "run_dir": str(run),
                      "diverged_at": None if amplitude else 57, "commit": "c", "machine": "m", "date": "d",
                      "train_seconds": 1.0})

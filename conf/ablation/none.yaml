@@ -3,5 +3,5 @@
 ablation:
   name: none
   label: null
-  applies_to: [piers, baseline1]
+  applies_to: null        # every model
   needs_edge_forces: false

@@ -1,21 +1,10 @@
 # A flag pinned along its pole, streaming and flapping in gusty wind under gravity: the
 # project's own counterpart of MeshGraphNets' FLAGSIMPLE (paper Sec. 4.4, Table 6), with
 # the same fields (mesh_pos, cells, node_type, world positions) so one pipeline serves both.
-# Ground truth by src/physics/cloth.py. Mesh and data sizes per scale: data/scale/cloth_*.yaml.
+# Ground truth by src/physics/cloth.py. Mesh and data sizes per scale: scale/cloth/*.yaml.
 name: cloth
 scene: cloth
 edge_forces: false          # forces act in triangles, not along edges: no Piers force loss
-inputs:                     # what each model sees (Table A3), names from src/graphs/mesh.py
-  piers:                    # velocity and node type; the wind is not an input (as in MeshGraphNets)
-    node: [velocity, node_type]
-    force: []
-    edge: [mesh_edge, world_edge]   # (u_ij, |u_ij|, x_ij, |x_ij|)
-    globals: []
-  baseline1:
-    node: [velocity, node_type]
-    force: []
-    edge: [mesh_edge, world_edge]
-    globals: []
 report:
   table: table6             # the paper's table for this scene
   title: One-step and multi-step displacement prediction error for the cloth

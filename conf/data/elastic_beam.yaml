@@ -1,19 +1,8 @@
 # Simply supported elastic beam (paper Sec. 4.1, Table 1); ground truth by the VFIFE
-# solver in src/physics/beam.py. Sizes per scale are in data/scale/elastic_beam_*.yaml.
+# solver in src/physics/beam.py. Sizes per scale are in scale/elastic_beam/*.yaml.
 name: elastic_beam
 scene: beam
 edge_forces: true           # element internal forces are recorded: the Piers force loss is defined
-inputs:                     # what each model sees (Table A1), names from src/graphs/beam.py
-  piers:
-    node: [prev_displacement, displacement, boundary]   # Eq. 5: d(n-1), Vd = (d(n), b)
-    force: [external_force]                              # Eq. 5: Ve, used in the node update only
-    edge: [prev_chord, chord]                            # Eq. 6: (cos, sin, dl) at n-1 and n
-    globals: [gravity, dt]                               # u = (g, dt)
-  baseline1:                # Vd, Ve, the two latest velocities and the previous acceleration
-    node: [displacement, boundary, velocity, prev_velocity, prev_acceleration]
-    force: [external_force]
-    edge: [prev_chord, chord]
-    globals: [gravity, dt]
 report:
   table: table2             # the paper's table for this scene
   title: One-step and multi-step displacement prediction error for the elastic beam

@@ -1,22 +1,11 @@
 # The real MeshGraphNets FLAGSIMPLE data set (paper Sec. 4.4, Table 6: a flag pinned along one
 # edge, waving in the wind; ArcSim ground truth), read from its TFRecord files without TensorFlow
 # and converted once per split into this harness's HDF5 format (src/scenes/flag_simple.py), with
-# the fields of the generated `cloth` scene. Sizes per scale are in data/scale/flag_simple_*.yaml.
+# the fields of the generated `cloth` scene. Sizes per scale are in scale/flag_simple/*.yaml.
 name: flag_simple
 scene: flag_simple
 source_dir: null            # mandatory: the folder with meta.json and the .tfrecord files (not shipped)
 edge_forces: false          # forces act in triangles, not along edges: Baseline III is not defined
-inputs:                     # what each model sees (Table A3), names from src/graphs/mesh.py
-  piers:                    # velocity and node type; the wind is not an input (as in MeshGraphNets)
-    node: [velocity, node_type]
-    force: []
-    edge: [mesh_edge, world_edge]   # (u_ij, |u_ij|, x_ij, |x_ij|)
-    globals: []
-  baseline1:
-    node: [velocity, node_type]
-    force: []
-    edge: [mesh_edge, world_edge]
-    globals: []
 report:
   table: table6             # the paper's table for this scene
   title: One-step and multi-step displacement prediction error for the cloth

@@ -1,21 +1,10 @@
 # Thin elastic plate clamped along one short edge (paper Sec. 4.3, Table 4); ground truth by
 # the geometrically nonlinear shell in src/physics/shell.py (CST membrane with Green-Lagrange
 # strain + rotation-free BST-type bending triangle), integrated by the explicit central-
-# difference scheme of src/physics/explicit.py. Sizes per scale are in data/scale/plate_*.yaml.
+# difference scheme of src/physics/explicit.py. Sizes per scale are in scale/plate/*.yaml.
 name: plate
 scene: plate
 edge_forces: false          # internal forces live in triangles, not along edges: no Piers force loss
-inputs:                     # what each model sees (Table A2), names from src/graphs/mesh.py
-  piers:                    # previous velocity and acceleration, current displacement, node type, loads
-    node: [prev_velocity, prev_acceleration, displacement, node_type]
-    force: [external_force]
-    edge: [mesh_edge, world_edge]   # (u_ij, |u_ij|, x_ij, |x_ij|), Sec. 4.3
-    globals: []
-  baseline1:
-    node: [prev_velocity, prev_acceleration, displacement, node_type]
-    force: [external_force]
-    edge: [mesh_edge, world_edge]
-    globals: []
 report:
   table: table5             # the paper's table for this scene
   title: One-step and multi-step displacement prediction error for the elastic plate

@@ -3,19 +3,62 @@
 name: baseline1
 label: Baseline I
 window: 1
-batch_size: ${train.baseline1.batch_size}
-features: ${data.inputs.baseline1}      # per scene (Tables A1-A3); the same edge input as Piers
+batch_size: ${setting:batch_size}
+features:                                # per scene (Tables A1-A3); the same edge input as Piers
+  node: ${setting:features.node}
+  force: ${setting:features.force}
+  edge: ${setting:features.edge}
+  globals: ${setting:features.globals}
 hidden_init: zero                        # no hidden state
 loss:
   acc_weight: 1.0
   force_weight: 0.0
   stress_weight: 1.0                     # extra node target where the scene records it (plate)
 noise:
-  std: ${train.baseline1.noise_std}      # x the std of one step's displacement change
+  std: ${setting:noise_std}              # x the std of one step's displacement change
   gamma: 0.1                             # MeshGraphNets' target correction
 net:
   _target_: src.models.mpnn.EncodeProcessDecode
   latent: 128
   width: 128
   layers: 2
-  message_passing: ${train.baseline1.message_passing}
+  message_passing: ${setting:message_passing}
+
+# The values above that differ by scene and scale, at the default scale; `<scene>@<scale>`
+# changes them at one scale (src/config.py model_setting). The command line wins.
+settings:
+  all:
+    noise_std: 0.1
+  beam:
+    batch_size: 64
+    message_passing: 10
+    features:                            # Vd, Ve, the two latest velocities and the previous acceleration
+      node: [displacement, boundary, velocity, prev_velocity, prev_acceleration]
+      force: [external_force]
+      edge: [prev_chord, chord]
+      globals: [gravity, dt]
+  beam@paper: {batch_size: 1}
+  beam@tiny: {batch_size: 8, message_passing: 2}
+  plate:
+    batch_size: 8
+    message_passing: 5                   # 20 in the paper (plate@paper): a 2-core budget
+    features:
+      node: [prev_velocity, prev_acceleration, displacement, node_type]
+      force: [external_force]
+      edge: [mesh_edge, world_edge]
+      globals: []
+  plate@paper: {batch_size: 1, message_passing: 20}
+  plate@tiny: {message_passing: 2}
+  cloth: &cloth
+    batch_size: 8
+    message_passing: 5                   # 15 in Table A3 (cloth@paper): a 2-core budget
+    features:
+      node: [velocity, node_type]
+      force: []
+      edge: [mesh_edge, world_edge]
+      globals: []
+  cloth@paper: {batch_size: 1, message_passing: 15}
+  cloth@tiny: {message_passing: 2}
+  flag_simple: {<<: *cloth, message_passing: 15}
+  flag_simple@paper: {batch_size: 1}
+  flag_simple@tiny: {message_passing: 2}

@@ -2,9 +2,13 @@
 # state is the element internal forces, teacher-forced over windows.
 name: piers
 label: Piers
-window: ${train.piers.window}            # time steps per training window (paper: 1000)
-batch_size: ${train.piers.batch_size}    # windows per batch
-features: ${data.inputs.piers}          # per scene (Tables A1-A3), names from src/graphs/<scene>.py
+window: ${setting:window}                # time steps per training window (paper: 1000 on the beams)
+batch_size: ${setting:batch_size}        # windows per batch
+features:                                # what the network sees (Tables A1-A3), names from src/graphs/<scene>.py
+  node: ${setting:features.node}
+  force: ${setting:features.force}       # loads, used in the node update only (Eq. 5: Ve)
+  edge: ${setting:features.edge}
+  globals: ${setting:features.globals}
 hidden_init: physical                    # Eq. 7 (beams: element forces at the window start; meshes:
                                          # mesh-space edges, Tables A2-A3); zero = Baseline II
 loss:
@@ -12,7 +16,7 @@ loss:
   force_weight: 0.01                     # c2, Eq. 12; 0 = Baseline III
   stress_weight: 1.0                     # extra node target where the scene records it (plate)
 noise:
-  std: ${train.piers.noise_std}          # x the std of one step's displacement change; the paper adds
+  std: ${setting:noise_std}              # x the std of one step's displacement change; the paper adds
   gamma: 0.1                             # noise on plate and cloth only
 net:
   _target_: src.models.piers.Piers
@@ -20,6 +24,50 @@ net:
   node_size: 9                           # node update output (Table A1: MLP 128*128*9)
   width: 128
   layers: 2
-  message_passing: ${train.piers.message_passing}
+  message_passing: ${setting:message_passing}   # per time step
   fused_gru: true                        # GRU step as one C loop on the CPU (src/models/fused_gru.c);
                                          # false: torch operations (also where no C compiler is found)
+
+# The values above that differ by scene (data.scene, or data.name) and scale, at the
+# default scale; `<scene>@<scale>` changes them at one scale (src/config.py model_setting).
+# The command line wins over all of them: model.window=100.
+settings:
+  beam:
+    window: 50                           # 1000 in the paper (beam@paper): a 2-core budget
+    batch_size: 32
+    message_passing: 1                   # a wave crosses an element in ~10 steps: one hop per step keeps up
+    noise_std: 0.0
+    features:                            # Eq. 5-6 and u = (g, dt), Eq. 4
+      node: [prev_displacement, displacement, boundary]
+      force: [external_force]
+      edge: [prev_chord, chord]          # (cos, sin, dl) at n-1 and n
+      globals: [gravity, dt]
+  beam@paper: {window: 1000, batch_size: 1}
+  beam@tiny: {window: 10, batch_size: 4}
+  plate:                                 # Table A2: 20-step windows
+    window: 20
+    batch_size: 4
+    message_passing: 5                   # 20 in the paper (plate@paper): a 2-core budget
+    noise_std: 0.1
+    features:                            # previous velocity and acceleration, displacement, node type, loads
+      node: [prev_velocity, prev_acceleration, displacement, node_type]
+      force: [external_force]
+      edge: [mesh_edge, world_edge]      # (u_ij, |u_ij|, x_ij, |x_ij|), Sec. 4.3
+      globals: []
+  plate@paper: {batch_size: 1, message_passing: 20}
+  plate@tiny: {window: 5, message_passing: 2}
+  cloth: &cloth                          # Table A3: 20-step windows, 5 steps
+    window: 20
+    batch_size: 4
+    message_passing: 5
+    noise_std: 0.1
+    features:                            # velocity and node type; the wind is no input (as in MeshGraphNets)
+      node: [velocity, node_type]
+      force: []
+      edge: [mesh_edge, world_edge]
+      globals: []
+  cloth@paper: {batch_size: 1}
+  cloth@tiny: {window: 5, message_passing: 1}
+  flag_simple: *cloth
+  flag_simple@paper: {batch_size: 1}
+  flag_simple@tiny: {window: 10, message_passing: 1}

@@ -10,7 +10,7 @@ num_sanity_val_steps: 0
 gradient_clip_val: ${train.gradient_clip}
 gradient_clip_algorithm: norm
 deterministic: true
-log_every_n_steps: 20
-enable_progress_bar: false
+log_every_n_steps: ${train.log_every}
+enable_progress_bar: ${interactive:}   # on at a terminal, off in CI and when output goes to a file
 enable_model_summary: false
 default_root_dir: ${paths.output_dir}

@@ -26,6 +26,7 @@ import numpy as np
 
 from src.atomic import atomic_path
 from src.errors import DataError
+from src.progress import progress
 
 FORMAT_VERSION = 1
 
@@ -78,17 +79,20 @@ def write_split(path: Path, plan: SplitPlan, schema: Schema, attrs: dict[str, An
             hashers[name] = hashlib.sha256(arr.tobytes())
         per_traj = {k: v for k, v in schema.items() if k not in plan.static}
         done = 0
-        for start, arrays in plan.chunks:
-            if start != done or set(arrays) != set(per_traj):
-                raise RuntimeError(f"chunk at {start} out of order or with fields {sorted(arrays)}")
-            for name, (_, dtype, *_) in per_traj.items():
-                arr = np.ascontiguousarray(arrays[name], dtype=dtype)
-                if name not in f:
-                    f.create_dataset(name, shape=(plan.n_trajectories, *arr.shape[1:]), dtype=dtype)
-                    hashers[name] = hashlib.sha256()
-                f[name][start : start + arr.shape[0]] = arr
-                hashers[name].update(arr.tobytes())
-            done += next(iter(arrays.values())).shape[0]
+        with progress(None, f"{path.parent.name}/{path.stem} (trajectories)", plan.n_trajectories) as bar:
+            for start, arrays in plan.chunks:
+                if start != done or set(arrays) != set(per_traj):
+                    raise RuntimeError(f"chunk at {start} out of order or with fields {sorted(arrays)}")
+                for name, (_, dtype, *_) in per_traj.items():
+                    arr = np.ascontiguousarray(arrays[name], dtype=dtype)
+                    if name not in f:
+                        f.create_dataset(name, shape=(plan.n_trajectories, *arr.shape[1:]), dtype=dtype)
+                        hashers[name] = hashlib.sha256()
+                    f[name][start : start + arr.shape[0]] = arr
+                    hashers[name].update(arr.tobytes())
+                count = next(iter(arrays.values())).shape[0]
+                done += count
+                bar.update(count)
         if done != plan.n_trajectories:
             raise RuntimeError(f"wrote {done} of {plan.n_trajectories} trajectories")
         f.attrs.update(_encode(attrs))

@@ -18,12 +18,13 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from src import provenance
+from src.config import without_keys
 from src.data.h5 import FORMAT_VERSION, TrajectorySet, read_split, write_split
 from src.errors import ConfigError
 from src.scenes import scene_module
 
 # Keys that change how fast data are made, or say how the harness uses them, not what they hold.
-_NOT_HASHED = ("solver.batch", "inputs", "report", "edge_forces", "resolution")
+_NOT_HASHED = ("solver.batch", "report", "edge_forces", "resolution")
 
 
 @dataclass
@@ -38,12 +39,7 @@ def split_spec(data: DictConfig, split: str) -> dict[str, Any]:
         raise ConfigError(f"split {split!r} is not in data.splits ({', '.join(data.splits)})")
     spec = OmegaConf.to_container(data, resolve=True, throw_on_missing=True)
     spec["splits"] = {split: spec["splits"][split]}
-    for dotted in _NOT_HASHED:
-        *parents, key = dotted.split(".")
-        node = spec
-        for parent in parents:
-            node = node.get(parent, {})
-        node.pop(key, None)
+    without_keys(spec, _NOT_HASHED)
     scene = scene_module(data.scene)
     spec["versions"] = {"format": FORMAT_VERSION, "scene": scene.VERSION}
     if hasattr(scene, "source_stamp"):  # converted from files: a replaced or touched file is converted again

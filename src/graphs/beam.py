@@ -78,6 +78,9 @@ class BeamGraph(FixedGraph):
         return torch.cat([vec / length, length - self.rest_length.to(displacement.dtype)[:, None]], dim=-1)
 
 
+GRAPH = BeamGraph  # what a checkpoint's graph is rebuilt as
+
+
 def from_split(data) -> BeamGraph:
     """The graph of a beam data set (a ``TrajectorySet``)."""
     return BeamGraph(

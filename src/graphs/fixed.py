@@ -40,6 +40,17 @@ class FixedGraph:
                 setattr(moved, name, value.to(device))
         return moved
 
+    def state(self) -> dict[str, torch.Tensor | float]:
+        """Everything the graph holds, tensors and numbers, as a checkpoint stores it."""
+        return dict(vars(self))
+
+    @classmethod
+    def from_state(cls, state: dict[str, torch.Tensor | float]) -> "FixedGraph":
+        """The graph ``state`` was taken from."""
+        graph = cls.__new__(cls)
+        vars(graph).update(state)
+        return graph
+
     @staticmethod
     def selected(names: Collection[str] | None, make: dict[str, Callable[[], torch.Tensor]]) -> dict[str, torch.Tensor]:
         """The features ``names`` (all where None), each made only when asked for: every one

@@ -78,6 +78,9 @@ class MeshGraph(FixedGraph):
         return torch.cat([vec, torch.linalg.norm(vec, dim=-1, keepdim=True)], dim=-1)
 
 
+GRAPH = MeshGraph  # what a checkpoint's graph is rebuilt as
+
+
 def from_split(data) -> MeshGraph:
     """The graph of a mesh data set (a ``TrajectorySet``)."""
     gravity = np.linalg.norm(np.atleast_1d(np.asarray(data.attrs.get("gravity", 0.0), dtype=float)))

@@ -99,7 +99,7 @@ class SimulatorModule(L.LightningModule):
         # Training noise std per degree of freedom: noise.std x the std of one step's
         # displacement change in the training data.
         self.register_buffer("noise_scale", torch.zeros(spec.OUTPUT_SIZE, dtype=torch.float64))
-        self.graph = None  # set by attach; also builds self.edges
+        self._graph = None  # set by attach or by loading a checkpoint
         self.train_seconds = 0.0  # wall time of training, summed over resumed segments
         self._segment_start: float | None = None
 
@@ -107,25 +107,26 @@ class SimulatorModule(L.LightningModule):
 
     @property
     def graph(self):
+        """The scene's graph on the module's device (it follows the module's moves:
+        Lightning's, DDP's and the benchmarks' ``.to(device)`` alike)."""
+        if self._graph is not None and self._graph.device != self.noise_scale.device:
+            self._place(self._graph)
         return self._graph
 
-    @graph.setter
-    def graph(self, graph) -> None:
-        self._graph = graph
-        self.edges = None if graph is None else EdgeIndex(graph.senders, graph.receivers, graph.n_nodes)
+    @property
+    def edges(self) -> EdgeIndex | None:
+        return self._edges if self.graph is not None else None
 
-    def _apply(self, fn, recurse: bool = True):
-        # The graph is no buffer (the data module shares it), so it follows the module's
-        # moves here: Lightning's, DDP's and the benchmarks' ``.to(device)`` alike.
-        super()._apply(fn, recurse)
-        if self._graph is not None and self._graph.device != self.noise_scale.device:
-            self.graph = self._graph.to(self.noise_scale.device)
-        return self
+    def _place(self, graph) -> None:
+        # The graph is no buffer: the data module shares it, and the checkpoint stores it
+        # whole (on_save_checkpoint), so a loaded module rolls out without being given one.
+        self._graph = graph.to(self.noise_scale.device)
+        self._edges = EdgeIndex(self._graph.senders, self._graph.receivers, self._graph.n_nodes)
 
     def attach(self, graph, statistics: Statistics | None = None) -> None:
         """Give the module its scene's graph (a copy on the module's device), and fit the
         normalisers when training starts from scratch (a checkpoint brings its own statistics)."""
-        self.graph = graph.to(self.noise_scale.device)
+        self._place(graph)
         if statistics is None:
             return
         for group in GROUPS:
@@ -227,9 +228,9 @@ class SimulatorModule(L.LightningModule):
         out, hidden = self.unroll(inputs, hidden)
         n_acc = self.norm["acceleration"].mean.shape[0]
         free = ~g.fixed
-        losses = {"acc": ((out[..., :n_acc] - self.norm["acceleration"](target)) ** 2)[..., free].mean()}
+        losses = {"acceleration": ((out[..., :n_acc] - self.norm["acceleration"](target)) ** 2)[..., free].mean()}
         weights = self.hparams.loss
-        total = weights["acc_weight"] * losses["acc"]
+        total = weights["acc_weight"] * losses["acceleration"]
         first = n_acc
         for name in self.targets:
             size = self.norm[name].mean.shape[0]
@@ -261,8 +262,9 @@ class SimulatorModule(L.LightningModule):
         if not torch.isfinite(losses["loss"]):
             if self._nonfinite("loss", batch, batch_idx):
                 return None  # Lightning skips backward and the optimiser step
-        for name, value in losses.items():
-            self.log(f"train/{name}", value, prog_bar=name == "loss", batch_size=batch["displacement"].shape[0])
+        for name, value in losses.items():  # train/loss, and its terms as train/loss_<term>
+            key = "train/loss" if name == "loss" else f"train/loss_{name}"
+            self.log(key, value, prog_bar=name == "loss", batch_size=batch["displacement"].shape[0])
         return losses["loss"]
 
     def on_before_optimizer_step(self, optimizer) -> None:
@@ -297,8 +299,10 @@ class SimulatorModule(L.LightningModule):
         return self.train_seconds + (time.perf_counter() - self._segment_start if self._segment_start else 0.0)
 
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
-        # Random states and elapsed time, so that a resumed run continues exactly.
-        # Stored as tensors and plain numbers: checkpoints load with weights_only=True.
+        # The graph, so that the checkpoint alone rolls out; random states and elapsed
+        # time, so that a resumed run continues exactly. Stored as tensors and plain
+        # numbers: checkpoints load with weights_only=True.
+        checkpoint["graph"] = self._graph.to("cpu").state()
         kind, keys, pos, has_gauss, gauss = np.random.get_state()
         version, internal, gauss_next = random.getstate()
         checkpoint["resume"] = {
@@ -309,6 +313,7 @@ class SimulatorModule(L.LightningModule):
         }
 
     def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        self._place(graph_module(self.hparams.scene).GRAPH.from_state(checkpoint["graph"]))
         state = checkpoint.get("resume")
         if state is None:
             return

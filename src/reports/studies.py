@@ -21,8 +21,8 @@ from src.reports.tables import (
     flat_columns,
     horizon_columns,
     run_time,
-    seed_summary,
     spread,
+    summary_table,
 )
 
 SHOWN_HORIZONS = 3  # horizons drawn against the swept value: the first, middle and last
@@ -34,32 +34,34 @@ def swept_key(row: pd.Series) -> str | None:
     return str(x) if isinstance(x, str) and x else None
 
 
-def setting(row: pd.Series) -> str:
-    """A run's place in its study: the swept value on the x axis, or the model and any
-    other swept values."""
-    values = {k: v for k, v in row["settings"].items() if k not in ("seed", "model", "ablation")}
-    x = swept_key(row)
+def setting_name(label: str, values: dict[str, str], x: str | None) -> str:
+    """A setting's name in its study: the swept value on the x axis, or the model and the
+    other values set."""
+    if label == REFERENCE:
+        return REFERENCE
     if x:
-        return str(values.get(x, "default"))
-    return ", ".join([row["label"], *(f"{k}={v}" for k, v in sorted(values.items()))])
+        return str(values.get(x) or "default")
+    return ", ".join([label, *(f"{k}={v}" for k, v in sorted(values.items()) if v)])
+
+
+def setting(row: pd.Series) -> str:
+    """A run's setting name, from its saved command-line values."""
+    return setting_name(row["label"], row["overrides"], swept_key(row))
 
 
 def summarise_study(runs: pd.DataFrame) -> pd.DataFrame:
-    """One row per setting (``seed_summary``: mean and spread over seeds, no mean at a
-    horizon some seed diverged before), then the reference row."""
-    models = runs[runs["label"] != REFERENCE].assign(setting=lambda d: d.apply(setting, axis=1))
-    order = list(dict.fromkeys(models["setting"]))
+    """One row per setting (``summary_table``: mean and spread over seeds, no mean at a
+    horizon some seed diverged before), by the swept value where it is a number, else
+    in the tables' model order; the reference row last."""
     x = swept_key(runs.iloc[0])
-    numeric = pd.to_numeric(pd.Series(order), errors="coerce")
-    if x and numeric.notna().all():
-        order = [order[i] for i in numeric.argsort()]
-    elif not x:  # one row per model: the tables' order
-        rank = {label: i for i, label in enumerate(ROWS)}
-        order = sorted(order, key=lambda s: rank.get(s.split(",")[0], len(rank)))
-    # Every run scores the reference on the same windows: one copy of it.
-    reference = runs[runs["label"] == REFERENCE].iloc[:1].assign(setting=REFERENCE)
-    table = seed_summary(pd.concat([models, reference]), "setting", order + [REFERENCE] * (not reference.empty))
-    table.index.name = runs["sweep_label"].iloc[0] or "setting"
+    table = summary_table(runs, None if x else ROWS)
+    keys = table.index.names[1:]
+    rows = [row if isinstance(row, tuple) else (row,) for row in table.index]
+    names = [setting_name(row[0], dict(zip(keys, row[1:])), x) for row in rows]
+    table.index = pd.Index(names, name=runs["sweep_label"].iloc[0] or "setting")
+    numeric = pd.to_numeric(pd.Series(names), errors="coerce")
+    if x and numeric[[n != REFERENCE for n in names]].notna().all():
+        table = table.iloc[numeric.fillna(float("inf")).argsort(kind="stable")]
     return table
 
 
@@ -134,3 +136,32 @@ def write_studies(df: pd.DataFrame, incomplete: list[str], out: Path) -> list[Pa
         write_text(base.with_suffix(".md"), "\n".join(lines) + "\n")
         written += [base.with_suffix(".md"), png]
     return written
+
+
+def write_summary(df: pd.DataFrame, incomplete: list[str], base: Path, command: str) -> list[Path]:
+    """One table of any runs (a sweep's, a folder's): a row per model and setting
+    (``summary_table``: a column per key the runs set on the command line, then the errors
+    and times as mean ± spread over seeds), written to ``base``.{md,csv}."""
+    runs = df[df["quantity"] == DISPLACEMENT]
+    table = summary_table(runs, ROWS)
+    write_text(base.with_suffix(".csv"), flat_columns(table).to_csv())
+    rows = [row if isinstance(row, tuple) else (row,) for row in table.index]
+    shown = format_study(table.set_axis([row[0] for row in rows], axis=0), horizon_columns(runs))
+    for i, key in reversed(list(enumerate(table.index.names[1:], start=1))):
+        shown.insert(0, key, [row[i] for row in rows])
+    shown.index.name = "model"
+    models = runs[runs["label"] != REFERENCE]
+    lines = [
+        f"# Runs of {base.parent}",
+        "",
+        "RMSE of displacements (Eq. 13, m) on each run's evaluation split, mean ± spread (standard deviation) "
+        "over seeds, one row per model and setting (the values its runs were given on the command line); where "
+        "some seed's rollout left the divergence bound before a horizon, the earliest such step and how many "
+        f"seeds did. {REFERENCE}: a(n) = 0 on the same windows.",
+        "",
+        shown.to_markdown(disable_numparse=True),
+        "",
+        *provenance_notes(command, models, incomplete),
+    ]
+    write_text(base.with_suffix(".md"), "\n".join(lines) + "\n")
+    return [base.with_suffix(".md"), base.with_suffix(".csv")]

@@ -18,20 +18,20 @@ import pandas as pd
 from src.atomic import write_text
 from src.errors import ConfigError, DataError
 from src.reports.index import provenance_notes
-from src.run_folder import read_metrics
+from src.run_folder import STUDIES, read_metrics
 
 ROWS = ["Piers", "Baseline I", "Baseline II", "Baseline III"]
 DISPLACEMENT = "displacement"
 REFERENCE = "Zero acceleration"  # d(n+1) = 2 d(n) - d(n-1): what a model must beat
-STUDIES = "sweeps"  # runs/<STUDIES>/<study>/...: the runs of a study, reported on their own
 
 
 def table_runs(results_dir: str | Path, scene: str, scale: str) -> list[dict[str, Any]]:
-    """The metrics of every finished run of a scene's table (one with a best checkpoint),
-    in the table's row order, each with its folder (``dir``) and row label (``row``)."""
+    """The metrics of every finished run of a scene's table (one with a best checkpoint and
+    no command-line values of its own), in the table's row order, each with its folder
+    (``dir``) and row label (``row``)."""
     folder = Path(results_dir) / "runs" / str(scene) / str(scale)
     runs = [read_metrics(p) | {"dir": p.parent} for p in sorted(folder.glob("*/seed*/metrics.json"))]
-    runs = [r for r in runs if r.get("best_checkpoint")]
+    runs = [r for r in runs if r.get("best_checkpoint") and not r.get("overrides")]
     if not runs:
         raise ConfigError(f"no finished runs under {folder}: run `python -m src.run experiment=...` first")
     runs.sort(key=lambda r: (ROWS.index(r["label"]) if r["label"] in ROWS else len(ROWS), r["seed"]))
@@ -40,11 +40,17 @@ def table_runs(results_dir: str | Path, scene: str, scale: str) -> list[dict[str
     return runs
 
 
-def collect(runs: Path) -> tuple[pd.DataFrame, list[str]]:
-    """One row per completed run; the folders of runs that did not finish."""
-    records, incomplete = [], []
+def run_folders(runs: Path) -> list[Path]:
+    """Every run folder under ``runs``, finished or not."""
     jobs = {p.parent for p in runs.rglob("metrics.json")} | {p.parent.parent for p in runs.rglob(".hydra/config.yaml")}
-    for job in sorted(jobs):
+    return sorted(jobs)
+
+
+def collect(runs: Path | list[Path]) -> tuple[pd.DataFrame, list[str]]:
+    """One row per completed run (and per extra target and reference) of the folder
+    ``runs`` or of the run folders listed; the folders of runs that did not finish."""
+    records, incomplete = [], []
+    for job in run_folders(runs) if isinstance(runs, Path) else runs:
         path = job / "metrics.json"
         if (job / "skipped.txt").exists() and not path.exists():  # an undefined model/ablation pair in a grid
             continue
@@ -75,8 +81,10 @@ def collect(runs: Path) -> tuple[pd.DataFrame, list[str]]:
         # Study runs (python -m src.run sweeps=<study>) live under runs/sweeps/ and are
         # aggregated by src/reports/studies.py, not mixed into the paper's tables.
         sweep = m.get("sweep") or {}
-        study = sweep.get("name") if job.relative_to(runs).parts[0] == STUDIES else None
-        row.update(study=study, settings=sweep.get("values", {}), sweep_x=sweep.get("x"), run_dir=str(job))
+        study = sweep.get("name") if sweep.get("study") else None
+        overrides = {k: str(v) for k, v in (m.get("overrides") or {}).items()}
+        row.update(study=study, overrides=overrides, sweep_x=sweep.get("x"), run_dir=str(job))
+        row.update(paper=study is None and not overrides)  # a run of the paper's table: no values of its own
         row.update(sweep_label=sweep.get("label"), split=m.get("split", "test"))
         row.update({int(h): v for h, v in m["rollout_rmse"].items()})
         records.append(row)
@@ -98,13 +106,16 @@ def horizon_columns(df: pd.DataFrame) -> list[int]:
     return sorted(c for c in df.columns if isinstance(c, int) and df[c].notna().any())
 
 
-def seed_summary(df: pd.DataFrame, by: str, order: list[str], unit: float = 1.0) -> pd.DataFrame:
-    """One row per value of ``df[by]`` (a model, a study's setting), in ``order``: each
-    error's mean and spread over the seeds (in ``unit``) and how many seeds reached it
-    (no mean where some seed diverged before), the earliest divergence, the mean run
-    times and the number of seeds; columns ``(quantity, statistic)``."""
-    grouped = df.groupby(by)  # sorted: the sums' order, and so every digit, of the tables before
-    out = pd.DataFrame(index=order)
+def seed_summary(df: pd.DataFrame, by: list[str], unit: float = 1.0) -> pd.DataFrame:
+    """One row per value of the columns ``by`` (a model, and a sweep's setting), in the
+    order first met: each error's mean and spread over the seeds (in ``unit``) and how
+    many seeds reached it (no mean where some seed diverged before), the earliest
+    divergence, the mean run times and the number of seeds; columns ``(quantity, statistic)``."""
+    key = by if len(by) > 1 else by[0]
+    grouped = df.groupby(key)  # sorted: the sums' order, and so every digit, of the tables before
+    first_met = list(dict.fromkeys(zip(*(df[c] for c in by)) if len(by) > 1 else df[key]))
+    index = pd.MultiIndex.from_tuples(first_met, names=by) if len(by) > 1 else pd.Index(first_met, name=key)
+    out = pd.DataFrame(index=index)
     for col in ["one_step_rmse", *horizon_columns(df)]:
         out[(col, "mean")] = grouped[col].mean() / unit
         out[(col, "std")] = grouped[col].std(ddof=0) / unit
@@ -119,12 +130,31 @@ def seed_summary(df: pd.DataFrame, by: str, order: list[str], unit: float = 1.0)
     return out
 
 
+def summary_table(df: pd.DataFrame, order: list[str] | None = None, unit: float = 1.0) -> pd.DataFrame:
+    """Every table's rows from its runs (one quantity): one per model (``label``) and
+    setting, a setting being the values of the keys some run set on the command line (the
+    runs' saved overrides: a sweep's swept keys) and, where the runs span several, the
+    scene and scale; ``seed_summary`` statistics over the seeds. The reference integrator
+    gets one row where it is the same for every setting, else one per setting."""
+    keys = sorted({k for o in df["overrides"] for k in o}) if "overrides" in df else []
+    keys = [c for c in ("scene", "scale") if c in df and df[c].nunique() > 1] + keys
+    runs = df.assign(**{k: df["overrides"].map(lambda o, k=k: o.get(k, "")) for k in keys if k not in df})
+    models = runs[runs["label"] != REFERENCE]
+    # The reference does not depend on the model or the seed: one copy per setting.
+    reference = runs[runs["label"] == REFERENCE].drop_duplicates(keys or "label")
+    if reference["one_step_rmse"].nunique() <= 1:
+        reference = reference.iloc[:1].assign(**{k: "" for k in keys})
+    runs = pd.concat([models, reference])
+    if order is not None:  # the labels' order, each label's settings as first met
+        rank = {label: i for i, label in enumerate([*order, REFERENCE])}
+        runs = runs.sort_values("label", key=lambda s: s.map(lambda v: rank.get(v, len(rank))), kind="stable")
+    return seed_summary(runs, ["label", *keys], unit=unit)
+
+
 def summarise(df: pd.DataFrame) -> pd.DataFrame:
-    """Mean and spread over seeds per model, in the table's units (``seed_summary``)."""
-    reference = df[df["label"] == REFERENCE].drop_duplicates("seed")
-    df = pd.concat([df[df["label"] != REFERENCE], reference])
-    order = [r for r in [*ROWS, REFERENCE] if r in set(df["label"])]
-    return seed_summary(df, "label", order, df["unit"].iloc[0])
+    """A paper's table: mean and spread over seeds per model, in the table's units and row
+    order (``summary_table`` of runs with no command-line values of their own)."""
+    return summary_table(df, ROWS, df["unit"].iloc[0])
 
 
 def diverged_cell(row: pd.Series, col: Any) -> str:
@@ -181,15 +211,16 @@ def format_table(summary: pd.DataFrame, horizons: list[int]) -> pd.DataFrame:
     table["train (s)"] = run_time(summary, "train_seconds", lambda v: f"{v:.0f}")
     table["rollout (ms/step)"] = run_time(summary, "rollout_seconds_per_step", lambda v: f"{v * 1e3:.3f}")
     table["solver (ms/step)"] = run_time(summary, "solver_seconds_per_step", lambda v: f"{v * 1e3:.3f}")
-    table["seeds"] = summary[("seeds", "n")].astype(int)
+    table["seeds"] = summary[("seeds", "n")].astype(int).astype(str).where(summary.index != REFERENCE, "-")
     table.index.name = "Model"
     return table
 
 
 def write_tables(df: pd.DataFrame, incomplete: list[str], out: Path) -> list[Path]:
-    """The paper's tables from every run outside a study, one per scene and scale."""
+    """The paper's tables from every run outside a study that was given no values of its
+    own on the command line, one per scene and scale."""
     written = []
-    for (scene, scale), runs in df[df["study"].isna()].groupby(["scene", "scale"]):
+    for (scene, scale), runs in df[df["paper"]].groupby(["scene", "scale"]):
         main = runs[runs["quantity"] == DISPLACEMENT]
         models = main[main["label"] != REFERENCE]
         first = main.iloc[0]

@@ -28,7 +28,7 @@ def run_errors(run_dir: str, active: float, bands: int) -> dict[str, float]:
 
 def write_vibration(df: pd.DataFrame, out: Path, active: float, bands: int) -> list[Path]:
     written = []
-    tables = df[df["study"].isna() & (df["quantity"] == DISPLACEMENT) & (df["label"] != REFERENCE)]
+    tables = df[df["paper"] & (df["quantity"] == DISPLACEMENT) & (df["label"] != REFERENCE)]
     for (scene, scale), runs in tables.groupby(["scene", "scale"]):
         # A diverged rollout's spectrum means nothing: only the seeds that stayed finite are read and averaged.
         rows = [

@@ -1,4 +1,0 @@
-# Where things live; PROJECT_ROOT is set by the package to the repository root.
-root_dir: ${oc.env:PROJECT_ROOT}
-data_dir: ${paths.root_dir}/data        # generated data sets (git-ignored), cached by config hash
-results_dir: ${paths.root_dir}/results  # tables, figures, run folders under results/runs/

@@ -1,0 +1,25 @@
+# @package _global_
+# Minutes on a 2-core CPU (all splits ~2 min): a coarse flag, FLAGSIMPLE-length trajectories.
+scale:
+  sizes_of: cloth           # these sizes are this scene's (src/config.py refuses them with another)
+data:
+  geometry:
+    cells: [16, 8]          # 153 nodes, 256 triangles
+  steps: 401                # FLAGSIMPLE's trajectory length: 400-step rollouts fit
+  splits:
+    train: {trajectories: 32}
+    valid: {trajectories: 8}
+    test: {trajectories: 8}
+train:
+  max_steps: 600                # a few minutes per model on 2 cores (the paper: 340k)
+  stride: 10
+  val_every: 150
+  log_every: 10            # training losses logged every this many steps
+  val_horizon: 100
+  gradient_clip: 1.0
+  lr_start: 1.0e-3
+  lr_end: 1.0e-5
+eval:
+  horizons: [50, 100, 150, 200, 250, 300, 350, 398]   # Table 6's; 398, not 400: 401 frames, rollouts start at 2
+  starts: [2]
+  divergence_factor: 10.0

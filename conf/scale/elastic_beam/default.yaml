@@ -1,0 +1,26 @@
+# @package _global_
+# A few minutes per model on a 2-core CPU: the same 1000 iterations for every model
+# (as the paper trains all models for the same number), with the paper's learning-rate
+# decay compressed into them. Far from converged: see the README.
+scale:
+  sizes_of: elastic_beam           # these sizes are this scene's (src/config.py refuses them with another)
+data:
+  steps: 2002               # as in the paper: 1000-step windows and 700-step rollouts fit
+  splits:
+    train: {trajectories: 64}
+    valid: {trajectories: 8}
+    test: {trajectories: 8}
+    sine: {trajectories: 8}
+train:
+  max_steps: 1000
+  stride: 25
+  val_every: 250
+  log_every: 10            # training losses logged every this many steps
+  val_horizon: 200
+  gradient_clip: 1.0
+  lr_start: 1.0e-3
+  lr_end: 1.0e-5
+eval:
+  horizons: [100, 200, 300, 400, 500, 600, 700]
+  starts: [2, 602, 1202]
+  divergence_factor: 10.0

@@ -1,0 +1,24 @@
+# @package _global_
+# The paper's 400-triangle plate, trajectories long enough for 350-step rollouts behind
+# the paper's 20-step window; all splits generate in about 3 minutes on one CPU core.
+scale:
+  sizes_of: plate           # these sizes are this scene's (src/config.py refuses them with another)
+data:
+  steps: 400
+  splits:
+    train: {trajectories: 32}
+    valid: {trajectories: 4}
+    test: {trajectories: 4}
+train:
+  max_steps: 600                # a few minutes per model on 2 cores (the paper: 800k)
+  stride: 10
+  val_every: 150
+  log_every: 10            # training losses logged every this many steps
+  val_horizon: 100
+  gradient_clip: 1.0
+  lr_start: 1.0e-4               # Sec. 4.3: 1e-4 -> 1e-6
+  lr_end: 1.0e-6
+eval:
+  horizons: [50, 100, 150, 200, 250, 300, 350]   # Table 5's
+  starts: [2]
+  divergence_factor: 10.0

@@ -1,3 +1,0 @@
-# The elastic beam's stress cases (the stiffer material keeps its yield stress).
-defaults:
-  - elastic_beam

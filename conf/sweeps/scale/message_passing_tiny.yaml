@@ -1,5 +1,0 @@
-# @package _global_
-hydra:
-  sweeper:
-    params:
-      train.piers.message_passing: 1,2
