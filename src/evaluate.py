@@ -16,7 +16,7 @@ from src.atomic import atomic_path
 from src.checks import positive, positive_integers
 from src.data.datamodule import Trajectories
 from src.errors import ConfigError
-from src.metrics import divergence_step, rmse, rollout_rmse
+from src.metrics import divergence_step, rmse, rollout_rmse, zero_acceleration_one_step
 from src.rollout import one_step, rollout
 from src.scenes import scene_module
 
@@ -62,7 +62,7 @@ def evaluate(
     d = test.displacement
     # Reference: the integrator with zero acceleration, d(n+1) = 2 d(n) - d(n-1). A model
     # must beat it to have learned anything about the dynamics.
-    reference_one = rmse(2 * d[:, 2:-1] - d[:, 1:-2], d[:, 3:])
+    reference_one = rmse(zero_acceleration_one_step(d), d[:, 3:])
 
     windows = rollout_windows(test, starts, horizon)
     begin = time.perf_counter()

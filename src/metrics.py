@@ -11,6 +11,12 @@ def rmse(pred: torch.Tensor, truth: torch.Tensor) -> float:
     return float(torch.sqrt(torch.mean((pred.double() - truth.double()) ** 2)))
 
 
+def zero_acceleration_one_step(displacement: torch.Tensor) -> torch.Tensor:
+    """The reference predictor one step ahead, d(n+1) = 2 d(n) - d(n-1) (a(n) = 0), for
+    steps 3 .. T-1 of ``(R, T, ...)`` trajectories: what a model must beat."""
+    return 2 * displacement[:, 2:-1] - displacement[:, 1:-2]
+
+
 def divergence_step(pred: torch.Tensor, truth: torch.Tensor, threshold: float) -> int | None:
     """First rollout step (1-based) at which any trajectory is non-finite or off by
     more than ``threshold``; None if the rollout never diverges. ``(R, H, ...)``."""

@@ -13,6 +13,7 @@ import hashlib
 import json
 import logging
 import platform
+import time
 from pathlib import Path
 from typing import Any
 
@@ -218,12 +219,14 @@ def train(cfg: DictConfig, out: Path, full_hash: str) -> dict[str, Any]:
     trainer: L.Trainer = instantiate(
         cfg.trainer, callbacks=callbacks, logger=loggers or False, plugins=[AtomicCheckpointIO()]
     )
-    trainer.fit(module, datamodule=dm, ckpt_path=ckpt_path)
+    if getattr(module.net, "closed_form", False):  # the linear oracle: solved, not trained
+        best = solve(module, dm, trainer, out)
+    else:
+        trainer.fit(module, datamodule=dm, ckpt_path=ckpt_path)
+        best = trainer.checkpoint_callback.best_model_path if trainer.checkpoint_callback else ""
     if trainer.global_rank != 0:  # under DDP the other processes only train
         return {}
     train_seconds = module.train_seconds
-
-    best = trainer.checkpoint_callback.best_model_path if trainer.checkpoint_callback else ""
     if best:
         module = SimulatorModule.load_from_checkpoint(best, map_location="cpu")
     results = evaluate(module, dm.trajectories(cfg.eval.split), cfg.eval, cfg.data, out / "rollouts.h5")
@@ -263,6 +266,18 @@ def train(cfg: DictConfig, out: Path, full_hash: str) -> dict[str, Any]:
     log.info(f"{metrics['label']} on {metrics['scene']}: 1-step {metrics['one_step_rmse']:.3e}; rollout {horizons}")
     log.info(f"trained {train_seconds:.0f} s; wrote {out / 'metrics.json'}")
     return metrics
+
+
+def solve(module: SimulatorModule, dm: TrajectoryDataModule, trainer: L.Trainer, out: Path) -> str:
+    """Fit a closed-form model on every training window, validate it as the trained models
+    are validated, and checkpoint it (its fit time as the training time)."""
+    started = time.perf_counter()
+    module.fit_closed_form(dm.every_window("train"))
+    module.train_seconds = time.perf_counter() - started
+    trainer.validate(module, datamodule=dm, verbose=False)
+    path = out / "checkpoints" / "solved.ckpt"
+    trainer.save_checkpoint(path)
+    return str(path)
 
 
 def log_test_metrics(trainer: L.Trainer, results: dict[str, Any]) -> None:

@@ -19,6 +19,6 @@ hydra:
   mode: MULTIRUN
   sweeper:
     params:
-      model: piers,baseline1
+      model: piers,baseline1,linear_oracle
       ablation: none,zero_hidden,no_force_loss
       seed: ${sweep.values.${scale.name}.seed}

@@ -81,7 +81,8 @@ def test_experiments_are_multiruns_over_every_defined_model(experiment):
             labels.add(run.ablation.label or run.model.label)
     run = compose_config("run", [f"experiment={experiment}", "paths.output_dir=/x"])
     # Baseline III removes the force loss, which exists only where forces act along edges.
-    expected = {"Piers", "Baseline I", "Baseline II"} | ({"Baseline III"} if run.data.edge_forces else set())
+    expected = {"Piers", "Baseline I", "Baseline II", "Linear oracle"}
+    expected |= {"Baseline III"} if run.data.edge_forces else set()
     assert labels == expected
 
 

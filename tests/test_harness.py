@@ -331,9 +331,10 @@ def test_table_experiment_runs_as_a_multirun_and_skips_undefined_pairs(tmp_path,
 
     table2_multirun(tmp_path, data_dir, 2, capsys)
     runs = tmp_path / "runs" / "elastic_beam" / "tiny"
-    models = ["baseline1-none", "piers-no_force_loss", "piers-none", "piers-zero_hidden"]
+    models = ["baseline1-none", "linear_oracle-none", "piers-no_force_loss", "piers-none", "piers-zero_hidden"]
     assert settings("*/seed0/metrics.json") == [f"{m},max_steps=2" for m in models]
-    undefined = ["baseline1-no_force_loss", "baseline1-zero_hidden"]
+    undefined = ["baseline1-no_force_loss", "baseline1-zero_hidden", "linear_oracle-no_force_loss",
+                 "linear_oracle-zero_hidden"]
     assert settings("*/seed0/skipped.txt") == [f"{m},max_steps=2" for m in undefined]
     # The same grid with another config: runs of their own beside the first grid's, which
     # stay as they were.
@@ -342,7 +343,8 @@ def test_table_experiment_runs_as_a_multirun_and_skips_undefined_pairs(tmp_path,
     assert settings("*/seed0/metrics.json") == sorted(f"{m},max_steps={n}" for m in models for n in (2, 3))
     assert {p: p.read_bytes() for p in before} == before
     table, _ = collect(tmp_path / "runs")
-    assert sorted(set(table["label"]) - {REFERENCE}) == ["Baseline I", "Baseline II", "Baseline III", "Piers"]
+    assert sorted(set(table["label"]) - {REFERENCE}) == ["Baseline I", "Baseline II", "Baseline III", "Linear oracle",
+                                                         "Piers"]
 
 
 def test_a_folder_holding_another_configs_run_is_refused(tmp_path, data_dir):

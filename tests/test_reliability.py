@@ -100,7 +100,7 @@ def test_interrupted_multirun_reruns_only_unfinished_jobs(tmp_path, data_dir, ca
     capsys.readouterr()
     run_main(src.run, *args)
     again = capsys.readouterr()
-    assert (again.out + again.err).count("already finished") == 3
+    assert (again.out + again.err).count("already finished") == 4
     for path, stamp in stamps.items():
         assert path.exists() and (path == lost or path.stat().st_mtime_ns == stamp)
 

@@ -29,7 +29,7 @@ STUDIES = {  # study -> (scene, number of settings at the tiny scale)
     "window_length": ("elastic_beam", 2),
     "message_passing": ("plate", 2),
     "global_attributes": ("elastic_beam", 2),
-    "sine_generalization": ("elastic_beam", 4),  # Baseline I with a Piers ablation is skipped
+    "sine_generalization": ("elastic_beam", 5),  # Baseline I or the oracle with a Piers ablation is skipped
     "training_budget": ("elastic_beam", 4),  # two models x two budgets
 }
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -112,6 +112,25 @@ def test_a_study_gives_mean_and_spread_over_seeds_and_how_many_diverged():
     assert shown.loc["10", "100-step"] == "diverged at step 60 (2 of 3 seeds)"
     assert shown.loc["25", "100-step"] == "2.000e-02 ± 8.2e-03" and shown.loc["25", "train (s)"] == "20"
     assert shown.loc[REFERENCE, "100-step"] == "5.000e-02" and shown.loc[REFERENCE, "seeds"] == "-"
+
+
+def test_a_study_shows_the_linear_oracle_of_its_scenes_table():
+    from src.reports.studies import with_oracle
+    from src.reports.tables import DISPLACEMENT, ORACLE
+
+    def run(label, scene, split, study, paper, rmse):
+        return {"label": label, "scene": scene, "scale": "default", "split": split, "study": study, "paper": paper,
+                "quantity": DISPLACEMENT, "sweep_x": "model.window" if study else None, "sweep_label": None,
+                "one_step_rmse": rmse}
+
+    study = pd.DataFrame([run("Piers", "elastic_beam", "test", "window_length", False, 1.0)])
+    df = pd.concat([study, pd.DataFrame([
+        run(ORACLE, "elastic_beam", "test", None, True, 2.0),  # the one
+        run(ORACLE, "elastic_beam", "sine", None, True, 3.0),  # another split
+        run(ORACLE, "plate", "test", None, True, 4.0),  # another scene
+    ])])
+    shown = with_oracle(study, df)
+    assert list(shown["one_step_rmse"]) == [1.0, 2.0] and list(shown["study"]) == ["window_length"] * 2
 
 
 def test_sine_study_scores_the_unseen_sine_loads(studies):

@@ -185,6 +185,12 @@ class TrajectoryDataModule(L.LightningDataModule):
         sampler = EpochSampler(len(windows), self.batch_size, self.steps_per_epoch, self.seed)
         return DataLoader(windows, batch_size=self.batch_size, sampler=sampler, drop_last=True)
 
+    def every_window(self, split: str = "train") -> DataLoader:
+        """Every window of ``split`` once, starting at every step, in order (a fit over the
+        whole split)."""
+        windows = WindowDataset(self.trajectories(split), self.window, stride=1)
+        return DataLoader(windows, batch_size=self.batch_size, shuffle=False)
+
     def val_dataloader(self) -> DataLoader:
         windows = WindowDataset(self.trajectories("valid"), self.window, self.window)
         return DataLoader(windows, batch_size=self.batch_size, shuffle=False)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import logging
 import random
 import time
+from collections.abc import Iterable
 from typing import Any
 
 import lightning as L
@@ -27,12 +28,12 @@ from src.errors import ConfigError, TrainingError
 from src.graphs import graph_module
 from src.graphs.statistics import Statistics
 from src.kinematics import acceleration
-from src.metrics import rmse
+from src.metrics import rmse, zero_acceleration_one_step
 from src.models.graph_inputs import StepInputs
 from src.models.groups import graphs_per_block, losses_in_groups
 from src.models.incidence import EdgeIndex
 from src.models.normalization import Normalizer
-from src.rollout import rollout
+from src.rollout import one_step, rollout
 
 GROUPS = ("node", "force", "edge", "globals")
 log = logging.getLogger(__name__)
@@ -215,34 +216,57 @@ class SimulatorModule(L.LightningModule):
 
         return losses_in_groups(losses_of, total, group, [p for p in self.parameters() if p.requires_grad])
 
+    def _window(
+        self, batch: dict[str, torch.Tensor], d: torch.Tensor, following: torch.Tensor
+    ) -> tuple[StepInputs, dict[str, torch.Tensor]]:
+        """The standardised inputs of every step of windows of (noisy) displacements ``d``
+        and the standardised targets of each, by name: the accelerations that reach the
+        states ``following``, then any extra node targets."""
+        w = following.shape[1]
+        history = torch.stack([d[:, 0:w], d[:, 1 : w + 1], d[:, 2 : w + 2]], dim=2)
+        accel = acceleration(d[:, 1 : w + 1], d[:, 2 : w + 2], following, self.graph.dt)
+        targets = {"acceleration": self.norm["acceleration"](accel)}
+        targets |= {name: self.norm[name](batch[name]) for name in self.targets}
+        return self.step_inputs(history, batch.get("external_force")), targets
+
     def _losses(
         self, batch: dict[str, torch.Tensor], d: torch.Tensor, following: torch.Tensor
     ) -> dict[str, torch.Tensor]:
         """Eq. 12 on windows of (noisy) displacements ``d`` and the states they reach."""
         g = self.graph
-        w = following.shape[1]
-        history = torch.stack([d[:, 0:w], d[:, 1 : w + 1], d[:, 2 : w + 2]], dim=2)
-        target = acceleration(d[:, 1 : w + 1], d[:, 2 : w + 2], following, g.dt)
-        inputs = self.step_inputs(history, batch.get("external_force"))
+        inputs, targets = self._window(batch, d, following)
         hidden = self.initial_hidden(batch.get("internal_force_start"), d.shape[0])
         out, hidden = self.unroll(inputs, hidden)
-        n_acc = self.norm["acceleration"].mean.shape[0]
+        outputs = dict(zip(targets, out.split([t.shape[-1] for t in targets.values()], dim=-1)))
         free = ~g.fixed
-        losses = {"acceleration": ((out[..., :n_acc] - self.norm["acceleration"](target)) ** 2)[..., free].mean()}
+        losses = {"acceleration": ((outputs["acceleration"] - targets["acceleration"]) ** 2)[..., free].mean()}
         weights = self.hparams.loss
         total = weights["acc_weight"] * losses["acceleration"]
-        first = n_acc
         for name in self.targets:
-            size = self.norm[name].mean.shape[0]
-            losses[name] = ((out[..., first : first + size] - self.norm[name](batch[name])) ** 2).mean()
+            losses[name] = ((outputs[name] - targets[name]) ** 2).mean()
             total = total + weights[f"{name}_weight"] * losses[name]
-            first += size
         if weights["force_weight"] > 0 and g.edge_forces:
             target_force = self.norm["hidden"](g.physical_hidden(batch["internal_force_end"]))
             losses["force"] = ((hidden[..., : target_force.shape[-1]] - target_force) ** 2).mean()
             total = total + weights["force_weight"] * losses["force"]
         losses["loss"] = total
         return losses
+
+    @torch.no_grad()
+    def fit_closed_form(self, windows: Iterable[dict[str, torch.Tensor]]) -> None:
+        """Solve a network that is fitted rather than trained (``net.closed_form``: the
+        linear oracle) on ``windows`` (batches of one-step windows), with the targets and
+        the free degrees of freedom the loss uses."""
+
+        def rows():
+            for batch in windows:
+                d = batch["displacement"]
+                inputs, targets = self._window(batch, d, d[:, 3:])
+                masks = [(~self.graph.fixed).expand_as(targets["acceleration"])]
+                masks += [torch.ones_like(targets[name]) for name in self.targets]
+                yield self.net.features(inputs), torch.cat(list(targets.values()), -1), torch.cat(masks, -1)
+
+        self.net.fit(rows())
 
     def _add_noise(self, d: torch.Tensor, following: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Training noise as in GNS / MeshGraphNets: Gaussian noise, fresh every batch, on
@@ -269,6 +293,8 @@ class SimulatorModule(L.LightningModule):
 
     def on_before_optimizer_step(self, optimizer) -> None:
         grads = [p.grad for p in self.parameters() if p.grad is not None]
+        if grads:  # before clipping (trainer.gradient_clip_val): what the loss asked for
+            self.log("train/grad_norm", torch.linalg.vector_norm(torch.stack([g.norm() for g in grads])))
         if grads and not all(torch.isfinite(g).all() for g in grads):
             self._nonfinite("gradient", self._last_batch, self.trainer.fit_loop.epoch_loop.batch_idx)
             for p in self.parameters():
@@ -330,10 +356,19 @@ class SimulatorModule(L.LightningModule):
         self.log("val/loss", losses["loss"], batch_size=batch["displacement"].shape[0], sync_dist=True)
 
     def on_validation_epoch_end(self) -> None:
+        """Rollout RMSE over ``val_horizon`` steps from the start of every validation
+        trajectory (what picks the best checkpoint), and the one-step RMSE over the same
+        steps beside the zero-acceleration predictor's (how far training has got)."""
         data = self.trainer.datamodule.trajectories("valid")
         steps = min(self.hparams.val_horizon, data.steps - 3)
-        pred, _ = rollout(self, data, start=2, steps=steps)
-        self.log("val/rollout_rmse", rmse(pred, data.displacement[:, 3 : 3 + steps]), sync_dist=True)
+        head = data.map(lambda x: x[:, : steps + 3])
+        truth = head.displacement[:, 3:]
+        pred, _ = rollout(self, head, start=2, steps=steps)
+        self.log("val/rollout_rmse", rmse(pred, truth), sync_dist=True)
+        one = rmse(one_step(self, head)[0], truth)
+        self.log("val/one_step_rmse", one, sync_dist=True)
+        self.log("val/one_step_vs_zero_acceleration", one / rmse(zero_acceleration_one_step(head.displacement), truth),
+                 sync_dist=True)
 
     def configure_optimizers(self):
         opt = self.hparams.optimizer

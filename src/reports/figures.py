@@ -32,7 +32,11 @@ from src.run_folder import open_rollouts, read_metrics
 
 SNAPSHOTS = 4  # rollout steps shown per model, evenly spaced up to the longest horizon
 GIF_FRAMES, GIF_FRAME_MS = 40, 150  # frames per animation, evenly spaced over the rollout; display time
-CURVES = {"train/loss": "training loss (standardised)", "val/rollout_rmse": "validation rollout RMSE (m)"}
+CURVES = {
+    "train/loss": "training loss (standardised)",
+    "val/loss": "validation loss (standardised, teacher-forced)",
+    "val/rollout_rmse": "validation rollout RMSE (m)",
+}
 
 
 @dataclass
@@ -65,18 +69,23 @@ def load_geometry(run_dir: str, data_dir: str | None) -> Geometry | None:
 
 
 def learning_curves(runs: pd.DataFrame, title: str, path: Path) -> Path | None:
-    fig, axes = plt.subplots(1, len(CURVES), figsize=(11, 4), squeeze=False)
+    """Training and validation curves of every run, one line per seed in its model's (or
+    setting's) colour, on log scales."""
+    fig, axes = plt.subplots(1, len(CURVES), figsize=(5.5 * len(CURVES), 4), squeeze=False)
+    colours = {name: f"C{i}" for i, name in enumerate(order(runs)["name"])}
     drawn = False
-    for _, run in order(runs).iterrows():
+    for _, run in runs[runs["name"].isin(colours)].sort_values("seed").iterrows():
         logs = sorted((Path(run["run_dir"]) / "tensorboard").glob("events.out.tfevents.*"))
         if not logs:
             continue
         events = EventAccumulator(str(logs[0].parent), size_guidance={"scalars": 0})
         events.Reload()
+        first = run["seed"] == runs.loc[runs["name"] == run["name"], "seed"].min()
         for ax, tag in zip(axes[0], CURVES):
             if tag in events.Tags()["scalars"]:
                 points = events.Scalars(tag)
-                ax.plot([p.step for p in points], [p.value for p in points], label=run["name"])
+                ax.plot([p.step for p in points], [p.value for p in points], color=colours[run["name"]],
+                        alpha=0.8, lw=1.2, label=run["name"] if first else None)
                 drawn = True
     if not drawn:
         plt.close(fig)
@@ -84,7 +93,7 @@ def learning_curves(runs: pd.DataFrame, title: str, path: Path) -> Path | None:
     for ax, (tag, label) in zip(axes[0], CURVES.items()):
         ax.set(xlabel="training iteration", ylabel=label, yscale="log", title=f"{title}: {tag}")
         if ax.lines:
-            ax.legend()
+            ax.legend(title="one line per seed", fontsize="small")
     return save_png(fig, path)
 
 

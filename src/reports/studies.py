@@ -15,6 +15,7 @@ from src.reports.index import provenance_notes
 from src.reports.plotting import plt, save_png
 from src.reports.tables import (
     DISPLACEMENT,
+    ORACLE,
     REFERENCE,
     ROWS,
     error_cells,
@@ -37,8 +38,8 @@ def swept_key(row: pd.Series) -> str | None:
 def setting_name(label: str, values: dict[str, str], x: str | None) -> str:
     """A setting's name in its study: the swept value on the x axis, or the model and the
     other values set."""
-    if label == REFERENCE:
-        return REFERENCE
+    if label in (REFERENCE, ORACLE):
+        return label
     if x:
         return str(values.get(x) or "default")
     return ", ".join([label, *(f"{k}={v}" for k, v in sorted(values.items()) if v)])
@@ -60,7 +61,7 @@ def summarise_study(runs: pd.DataFrame) -> pd.DataFrame:
     names = [setting_name(row[0], dict(zip(keys, row[1:])), x) for row in rows]
     table.index = pd.Index(names, name=runs["sweep_label"].iloc[0] or "setting")
     numeric = pd.to_numeric(pd.Series(names), errors="coerce")
-    if x and numeric[[n != REFERENCE for n in names]].notna().all():
+    if x and numeric[[n not in (REFERENCE, ORACLE) for n in names]].notna().all():
         table = table.iloc[numeric.fillna(float("inf")).argsort(kind="stable")]
     return table
 
@@ -103,10 +104,23 @@ def format_study(table: pd.DataFrame, horizons: list[int]) -> pd.DataFrame:
     return shown
 
 
+def with_oracle(runs: pd.DataFrame, df: pd.DataFrame) -> pd.DataFrame:
+    """A study's runs with the linear oracle beside them: the study's own, or else the
+    table's of the same scene, scale and split (it learns nothing a study varies)."""
+    if (runs["label"] == ORACLE).any():
+        return runs
+    first = runs.iloc[0]
+    same = (df["label"] == ORACLE) & df["paper"] & (df["quantity"] == DISPLACEMENT)
+    same &= (df["scene"] == first["scene"]) & (df["scale"] == first["scale"]) & (df["split"] == first["split"])
+    oracle = df[same].assign(study=first["study"], sweep_x=first["sweep_x"], sweep_label=first["sweep_label"])
+    return pd.concat([runs, oracle])
+
+
 def write_studies(df: pd.DataFrame, incomplete: list[str], out: Path) -> list[Path]:
     written = []
     studies = df[df["study"].notna() & (df["quantity"] == DISPLACEMENT)]
     for (study, scene, scale), runs in studies.groupby(["study", "scene", "scale"]):
+        runs = with_oracle(runs, df)
         base = out / "studies" / str(study) / f"{scene}_{scale}"
         horizons = horizon_columns(runs)
         table = summarise_study(runs)

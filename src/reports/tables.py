@@ -20,7 +20,8 @@ from src.errors import ConfigError, DataError
 from src.reports.index import provenance_notes
 from src.run_folder import STUDIES, read_metrics
 
-ROWS = ["Piers", "Baseline I", "Baseline II", "Baseline III"]
+ORACLE = "Linear oracle"  # conf/model/linear_oracle.yaml: the floor a learned model must clear
+ROWS = ["Piers", "Baseline I", "Baseline II", "Baseline III", ORACLE]
 DISPLACEMENT = "displacement"
 REFERENCE = "Zero acceleration"  # d(n+1) = 2 d(n) - d(n-1): what a model must beat
 
