@@ -56,7 +56,7 @@ def mapped_files() -> set[str]:
 
 def allocator() -> str:
     """The malloc serving this process: a preloaded one among its mapped libraries (timings
-    differ by up to 3 x between allocators, README Performance), else the C library's."""
+    differ by up to 3 x between allocators, docs/performance.md), else the C library's."""
     names = [Path(path).name for path in mapped_files()]
     return next((a for a in PRELOADED_ALLOCATORS if any(n.startswith(f"lib{a}") for n in names)), "system")
 

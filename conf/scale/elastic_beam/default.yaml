@@ -1,7 +1,7 @@
 # @package _global_
 # A few minutes per model on a 2-core CPU: the same 1000 iterations for every model
 # (as the paper trains all models for the same number), with the paper's learning-rate
-# decay compressed into them. Far from converged: see the README.
+# decay compressed into them (docs/models.md).
 scale:
   sizes_of: elastic_beam           # these sizes are this scene's (src/config.py refuses them with another)
 data:
