@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import errno
 import os
+import socket
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
 from src.errors import OutputError
+
+HOST = socket.gethostname().replace(".", "_")  # a writer's host, in its temporary's name
 
 # Disk full, quota, read-only file system, no permission, a file where a folder should be
 # or a folder that cannot be made: the user's to fix, not a bug.
@@ -20,8 +23,9 @@ _NO_WRITE = {
 @contextmanager
 def atomic_path(path: Path) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; on success fsync it and rename it over
-    ``path``, on any failure delete it. Temporaries of killed writers are cleared."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    ``path``, on any failure delete it. Temporaries of killed writers on this host are
+    cleared; another host's are left alone (on a shared file system they may be live)."""
+    tmp = path.with_name(f".{path.name}.{HOST}.{os.getpid()}.tmp")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         _remove_stale_temporaries(path)
@@ -52,9 +56,11 @@ def _discard(tmp: Path) -> None:
 
 
 def _remove_stale_temporaries(path: Path) -> None:
-    for tmp in path.parent.glob(f".{path.name}.*.tmp"):
+    """This host's temporaries of ``path`` whose writer is no longer running."""
+    for tmp in path.parent.glob(f".{path.name}.{HOST}.*.tmp"):
+        pid = tmp.name[len(f".{path.name}.{HOST}.") : -len(".tmp")]
         try:
-            os.kill(int(tmp.suffixes[-2].lstrip(".")), 0)
+            os.kill(int(pid), 0)
         except (ValueError, ProcessLookupError):
             tmp.unlink(missing_ok=True)
         except PermissionError:

@@ -46,9 +46,40 @@ def test_every_model_trains_and_rolls_out_on_every_mesh_scene(mesh_runs):
     _, runs = mesh_runs
     for (scene, label), (cfg, metrics, out) in runs.items():
         saved = json.loads((out / "metrics.json").read_text())
-        assert saved["label"] == label and saved["scene"] == scene
+        assert saved["label"] == label and saved["scene"] == scene and saved["train_steps"] == cfg.train.max_steps
         assert set(saved["rollout_rmse"]) == {str(h) for h in cfg.eval.horizons}
-        assert np.isfinite(saved["one_step_rmse"])
+        assert 0 < saved["one_step_rmse"] < float("inf") and saved["reference"]["one_step_rmse"] > 0
+        with h5py.File(out / "rollouts.h5") as f:  # every reported error is that of the saved rollouts
+            pred, truth = f["prediction"][()], f["ground_truth"][()]
+        for h, value in saved["rollout_rmse"].items():
+            if value is not None:
+                assert value == pytest.approx(np.sqrt(np.mean((pred[:, : int(h)] - truth[:, : int(h)]) ** 2)))
+
+
+@pytest.mark.parametrize("scene", ["plate", "cloth"])
+@pytest.mark.parametrize("model", ["piers", "baseline1"])
+def test_the_training_loss_falls_on_one_batch(mesh_runs, scene, model):
+    """Gradients reach the weights through every part of the model: fitting one batch of
+    windows, the loss falls by a third."""
+    data = mesh_runs[1][scene, "Piers"][0].paths.data_dir
+    cfg = compose_config("run", ["scale=tiny", f"data={scene}", f"model={model}", f"paths.data_dir={data}",
+                                 "paths.output_dir=/unused"])
+    dm = TrajectoryDataModule(cfg.data, cfg.paths.data_dir, int(cfg.model.window), 1, 4, ["test"])
+    dm.setup()
+    torch.manual_seed(0)
+    module = build_module(cfg, dm)
+    module.attach(dm.graph, dm.statistics)
+    batch = next(iter(torch.utils.data.DataLoader(WindowDataset(dm.trajectories("train"), int(cfg.model.window), 5),
+                                                  batch_size=4)))
+    opt = torch.optim.Adam(module.parameters(), lr=1e-3)
+    losses = []
+    for _ in range(40):
+        loss = module.window_loss(batch, train=False)["loss"]
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        losses.append(loss.item())
+    assert losses[-1] < 0.67 * losses[0], losses[::10]
 
 
 def test_prescribed_nodes_follow_their_recorded_positions(mesh_runs):

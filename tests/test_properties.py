@@ -1,10 +1,13 @@
 """Property-based: random valid small beams and loads pass through generation, a few
-training steps and a rollout; random invalid values are refused by the validator."""
+training steps and a rollout that keeps the supports and whose reported errors are those
+of its saved predictions; random invalid values are refused by the validator."""
 from __future__ import annotations
 
 import math
 import tempfile
 
+import h5py
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -43,7 +46,16 @@ def test_random_valid_beams_generate_train_and_roll_out(physics, force, model):
         cfg = compose_config("run", ["scale=tiny", f"model={model}", f"paths.data_dir={tmp}/data",
                                      f"paths.output_dir={tmp}/run", load, *SIZES, *overrides(physics)])
         metrics = train_and_evaluate(cfg)
+        with h5py.File(f"{tmp}/run/rollouts.h5") as f:
+            pred, truth = f["prediction"][()], f["ground_truth"][()]
     assert math.isfinite(metrics["one_step_rmse"]) and set(metrics["rollout_rmse"]) == {"5", "10"}
+    # The supports (a pin at the first node, a roller at the last) keep their recorded values.
+    assert np.array_equal(pred[:, :, 0, :2], truth[:, :, 0, :2])
+    assert np.array_equal(pred[:, :, -1, 1], truth[:, :, -1, 1])
+    for h, value in metrics["rollout_rmse"].items():
+        if value is not None:
+            assert value == pytest.approx(np.sqrt(np.mean((pred[:, : int(h)] - truth[:, : int(h)]) ** 2)))
+    assert metrics["reference"]["one_step_rmse"] > 0 and np.abs(truth).max() > 0  # the beam moves
 
 
 @FAST

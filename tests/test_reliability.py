@@ -5,11 +5,9 @@ from __future__ import annotations
 
 import errno
 import json
-import random
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 import torch
@@ -36,28 +34,51 @@ def tiny(tmp_path, data_dir, *overrides):
 
 
 def run_command(data_dir, out, *extra):
-    return [PY, "-m", "src.run", "model=baseline1", "scale=tiny", f"paths.data_dir={data_dir}", "train.max_steps=240",
+    return ["-m", "src.run", "model=baseline1", "scale=tiny", f"paths.data_dir={data_dir}", "train.max_steps=240",
             "train.val_every=20", f"hydra.run.dir={out}", *extra]
+
+
+# `python -m src.run ...` that stops at the start of training step 30 (mid-epoch: the last
+# checkpoint is step 20's), says so and waits there to be killed.
+PAUSED_RUN = """
+import sys, time
+import src.run
+from src.models.module import SimulatorModule
+real = SimulatorModule.training_step
+def paused(self, batch, batch_idx):
+    if self.global_step == 30:
+        print("paused at step 30", flush=True)
+        time.sleep(600)
+    return real(self, batch, batch_idx)
+SimulatorModule.training_step = paused
+sys.argv = ["src.run", *sys.argv[1:]]
+src.run.main()
+"""
+
+
+def killed_when_ready(argv: list[str]) -> None:
+    """Start ``python argv``, wait for the line saying it reached its known point, SIGKILL it."""
+    proc = subprocess.Popen([PY, *argv], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    for line in proc.stdout:
+        if line.startswith("paused") or line.startswith("ready"):
+            break
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert proc.returncode == -signal.SIGKILL, "the process ended before it reached the point to be killed at"
 
 
 def test_killed_training_resumes_and_ends_with_the_same_metrics(tmp_path, data_dir):
     # Baseline I draws fresh training noise every step, so this also checks that the
     # random state is restored, not only weights, optimiser, schedule and data order.
-    reference = subprocess.run(run_command(data_dir, tmp_path / "reference"), cwd=ROOT, capture_output=True, text=True)
+    reference = subprocess.run([PY, *run_command(data_dir, tmp_path / "reference")], cwd=ROOT, capture_output=True,
+                               text=True)
     assert reference.returncode == 0, reference.stderr[-2000:]
     killed = tmp_path / "killed"
-    proc = subprocess.Popen(run_command(data_dir, killed), cwd=ROOT, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
-    deadline = time.time() + 120
-    while not (killed / "checkpoints" / "last.ckpt").exists() and time.time() < deadline:
-        time.sleep(0.05)
-    time.sleep(random.uniform(0.2, 1.0))  # somewhere in the middle of a later epoch
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    assert not (killed / "metrics.json").exists(), "the run finished before it could be killed"
+    killed_when_ready(["-c", PAUSED_RUN, *run_command(data_dir, killed)[2:]])
+    assert not (killed / "metrics.json").exists()
     step = torch.load(killed / "checkpoints" / "last.ckpt", weights_only=False)["global_step"]
-    assert 0 < step < 240
-    resumed = subprocess.run(run_command(data_dir, killed), cwd=ROOT, capture_output=True, text=True)
+    assert step == 20  # killed in the epoch after its last checkpoint
+    resumed = subprocess.run([PY, *run_command(data_dir, killed)], cwd=ROOT, capture_output=True, text=True)
     assert resumed.returncode == 0, resumed.stderr[-2000:]
     assert "resuming from" in resumed.stdout + resumed.stderr
     a = json.loads((tmp_path / "reference" / "metrics.json").read_text())
@@ -105,25 +126,40 @@ def test_interrupted_multirun_reruns_only_unfinished_jobs(tmp_path, data_dir, ca
         assert path.exists() and (path == lost or path.stat().st_mtime_ns == stamp)
 
 
+# Writes a new version of the file and stops at a known point of the write (half the
+# temporary written, or all of it just before the rename), says so and waits to be killed.
 WRITER = """
-import json, sys
+import sys, time
 from pathlib import Path
-from src.atomic import write_text
-path = Path(sys.argv[1])
-for i in range(10**6):
-    write_text(path, json.dumps({"i": i, "payload": "x" * 2_000_000}))
+from src.atomic import atomic_path
+path, stop = Path(sys.argv[1]), sys.argv[2]
+with atomic_path(path) as tmp:
+    with open(tmp, "w") as f:
+        f.write("new version, first half")
+        f.flush()
+        if stop == "writing":
+            print("ready", flush=True)
+            time.sleep(600)
+        f.write(" and second half")
+    if stop == "renaming":
+        print("ready", flush=True)
+        time.sleep(600)
 """
 
 
-def test_a_kill_while_results_are_written_never_leaves_a_truncated_file(tmp_path):
+@pytest.mark.parametrize("stop", ["writing", "renaming"])
+def test_a_kill_while_results_are_written_never_leaves_a_truncated_file(tmp_path, stop):
     target = tmp_path / "metrics.json"
-    for _ in range(5):
-        proc = subprocess.Popen([PY, "-c", WRITER, str(target)], cwd=ROOT)
-        time.sleep(random.uniform(0.5, 1.5))
-        proc.send_signal(signal.SIGKILL)
-        proc.wait()
-        if target.exists():  # whatever survives is a whole file
-            assert len(json.loads(target.read_text())["payload"]) == 2_000_000
+    write_text(target, "earlier version")
+    killed_when_ready(["-c", WRITER, str(target), stop])
+    [caught] = [p for p in tmp_path.iterdir() if p != target]  # the killed write, under its temporary name
+    assert caught.name.startswith(".metrics.json.") and caught.read_text().startswith("new version")
+    assert target.read_text() == "earlier version"  # the final name holds the whole earlier file
+    # The next write clears this host's temporary of a dead writer, not another host's.
+    other_host = tmp_path / ".metrics.json.another-host.1.tmp"
+    other_host.write_text("another host's live write")
+    write_text(target, "next version")
+    assert target.read_text() == "next version" and sorted(tmp_path.iterdir()) == [other_host, target]
 
 
 def test_nan_loss_stops_the_run_naming_step_and_batch(tmp_path, data_dir, monkeypatch):

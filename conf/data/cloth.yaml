@@ -42,6 +42,8 @@ solver:                     # explicit central differences with substeps
                             # margin covers the stiffening under tension up to ~50 % strain (10 x the
                             # default wind stretches edges by 40 %; at courant 0.97 that diverges)
   batch: 32                 # trajectories integrated at once (speed only, not hashed)
+  keep_freed_memory: true   # glibc keeps freed heap for the force kernels' temporaries: 2-4 x faster;
+                            # process-wide (src/physics/memory.py), so an explicit opt-in (not hashed)
   fd_step: 1.0e-7           # m, finite-difference step of the stiffness for the highest frequency
 splits:                     # trajectory counts per scale; each split has its own seed
   train: {trajectories: "???", seed: 0}

@@ -50,6 +50,8 @@ solver:
   substep: auto             # or a step in seconds; refused above the stable limit
   courant: 0.8              # auto step = courant * stable limit, rounded down to divide dt
   batch: 32                 # trajectories integrated at once (speed only, not hashed)
+  keep_freed_memory: true   # glibc keeps freed heap for the force kernels' temporaries: 2-4 x faster;
+                            # process-wide (src/physics/memory.py), so an explicit opt-in (not hashed)
   fd_step: 1.0e-8           # m, finite-difference step of the linearised stiffness
   equilibrium:              # dynamic relaxation to the static state under gravity
     ramp_periods: 1.0       # gravity ramped in over this many first-mode periods

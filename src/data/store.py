@@ -24,7 +24,7 @@ from src.errors import ConfigError
 from src.scenes import scene_module
 
 # Keys that change how fast data are made, or say how the harness uses them, not what they hold.
-_NOT_HASHED = ("solver.batch", "report", "edge_forces", "resolution")
+_NOT_HASHED = ("solver.batch", "solver.keep_freed_memory", "report", "edge_forces", "resolution")
 
 
 @dataclass

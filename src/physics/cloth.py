@@ -39,7 +39,6 @@ import scipy.sparse as sp
 
 from src.errors import SolverError
 from src.physics.explicit import CentralDifference
-from src.physics.memory import keep_freed_memory
 
 DOFS = ("x", "y", "z")
 NORMAL, HANDLE = 0, 3  # MeshGraphNets node types
@@ -277,7 +276,6 @@ def simulate(
     """Integrate from the flat sheet at rest (or ``start`` = (displacement, velocity))
     under gravity and ``wind`` ``(B, T, 3)``, given at every data step and interpolated
     linearly across substeps; record every data step."""
-    keep_freed_memory()
     model: ClothModel = stepper.model
     batch, steps = wind.shape[:2]
     h = stepper.h

@@ -1,4 +1,6 @@
-"""Allocator settings for the vectorised force kernels."""
+"""Allocator settings for the vectorised force kernels: process-wide, so never applied on
+import or by a solver itself. A scene opts in with ``data.solver.keep_freed_memory: true``
+(the plate and the cloth do: src/scenes/plate.py, cloth.py), and so may a script."""
 from __future__ import annotations
 
 import ctypes
@@ -6,12 +8,15 @@ import functools
 
 
 @functools.cache
-def keep_freed_memory() -> None:
+def keep_freed_memory(asked: bool) -> None:
     """The mesh force kernels allocate numpy temporaries of 0.1-10 MB thousands of times
     per data step; glibc by default returns such blocks to the OS when freed and faults
-    them in again at the next allocation, which doubled to quadrupled the run time here.
-    Keep freed memory in the heap (up to the thresholds below) instead. Process-wide,
-    set once; a no-op where glibc is absent."""
+    them in again at the next allocation, which doubled to quadrupled the run time here
+    (the plate's force kernel: 7.7 -> 2.1 ms per call for 24 trajectories). Keep freed
+    memory in the heap (up to the thresholds below) instead. Process-wide, set once; a
+    no-op where glibc is absent or where not ``asked``."""
+    if not asked:
+        return
     try:
         libc = ctypes.CDLL("libc.so.6")
     except OSError:

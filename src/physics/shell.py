@@ -39,11 +39,6 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-# One process-wide allocator setting for all mesh solvers: without it glibc hands the
-# freed temporaries of every force evaluation back to the system and the next call
-# faults them in again (3-4 x slower here: 7.7 -> 2.1 ms per call for 24 trajectories).
-from src.physics.memory import keep_freed_memory
-
 DOFS = ("x", "y", "z")
 NODE_NORMAL, NODE_CLAMPED = 0, 3  # MeshGraphNets node_type codes
 
@@ -108,7 +103,6 @@ class ShellModel:
         self._build_bending_operator()
         self._build_assembly()
         self._buffers: dict[int, tuple] = {}
-        keep_freed_memory()
 
     # ------------------------------------------------------------------ set-up
 

@@ -24,6 +24,7 @@ from src.data.h5 import Schema, SplitPlan
 from src.errors import ConfigError, SolverError
 from src.physics.cloth import DOFS, Air, ClothModel, drag_rate, energy_balance_error, grid_mesh, simulate
 from src.physics.explicit import CentralDifference
+from src.physics.memory import keep_freed_memory
 from src.physics.modal import choose_substep, highest_frequency, stable_step
 from src.scenes.mesh_fields import MESH_SCHEMA
 from src.scenes.structure import cached_setup, split_size
@@ -58,6 +59,7 @@ class ClothSetup:
 
 
 def build_model(data: Any) -> ClothModel:
+    keep_freed_memory(bool(data.solver.get("keep_freed_memory")))  # the opt-in: process-wide
     g, mat = data.geometry, data.material
     width, height = positive(g, "width", "data.geometry"), positive(g, "height", "data.geometry")
     counts = positive_integers(g.get("cells"), "data.geometry.cells", count=2)  # along width, along height

@@ -21,6 +21,7 @@ from src.checks import one_of, positive, span, within
 from src.data.h5 import Schema, SplitPlan
 from src.errors import ConfigError
 from src.physics.explicit import CentralDifference, energy_balance_error, simulate
+from src.physics.memory import keep_freed_memory
 from src.physics.modal import choose_substep, highest_frequency
 from src.physics.shell import DOFS, NODE_CLAMPED, NODE_NORMAL, ShellModel, rectangle_mesh
 from src.scenes.mesh_fields import MESH_SCHEMA
@@ -43,6 +44,7 @@ CLAMPS = {"x_min": (0, False), "x_max": (0, True), "y_min": (1, False), "y_max":
 
 
 def build_model(data: Any) -> ShellModel:
+    keep_freed_memory(bool(data.solver.get("keep_freed_memory")))  # the opt-in: process-wide
     g, mesh, mat = data.geometry, data.mesh, data.material
     length, width = positive(g, "length", "data.geometry"), positive(g, "width", "data.geometry")
     nx = positive(mesh, "length_divisions", "data.mesh", integer=True)
