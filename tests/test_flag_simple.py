@@ -15,17 +15,11 @@ import h5py
 import numpy as np
 import pytest
 from omegaconf import open_dict
+from tfrecord import example_pb2
+from tfrecord.writer import TFRecordWriter
 
 from src.data.store import ensure_split, load_split
-from src.data.tfrecord import (
-    crc32c,
-    encode_example,
-    frame,
-    index_records,
-    masked_crc32c,
-    parse_example,
-    write_records,
-)
+from src.data.tfrecord import decode, index_records, masked_crc32c, read_payload
 from src.errors import ConfigError, DataError
 from src.provenance import ROOT
 from tests.conftest import compose_config
@@ -88,8 +82,10 @@ def write_flag_set(folder: Path, edit_meta=None, edit_records=None, damage=None)
         records = [flag_record(split, i) for i in range(count)]
         if edit_records:
             edit_records(split, records)
-        payloads = [encode_example({k: v.tobytes() for k, v in r.items()}) for r in records]
-        write_records(folder / f"{split}.tfrecord", payloads)
+        writer = TFRecordWriter(str(folder / f"{split}.tfrecord"))  # the tfrecord package's writer
+        for r in records:
+            writer.write({k: (v.tobytes(), "byte") for k, v in r.items()})
+        writer.close()
     if damage:
         damage(folder)
     return folder.resolve()
@@ -115,62 +111,42 @@ def files_in(folder: Path) -> list[str]:
 # --- the format ---
 
 
-def test_crc32c_matches_the_check_value_and_tensorboards_implementation():
+def test_the_masked_crc_is_tensorboards():
     from tensorboard.compat.tensorflow_stub.pywrap_tensorflow import masked_crc32c as reference
 
-    assert crc32c(b"123456789") == 0xE3069283  # the CRC-32C check value
     rng = np.random.default_rng(0)
-    for n in (0, 1, 5, 4095, 4096, 4097, 12289):  # both sides of the parallel path's block size
+    for n in (0, 1, 5, 4095, 4096, 4097, 12289):
         data = rng.integers(0, 256, n, dtype=np.uint8).tobytes()
         assert masked_crc32c(data) == reference(data), n
 
 
-def test_examples_round_trip_through_the_protobuf_runtime():
-    """Our encoder and decoder against protobuf's own, with tf.train.Example declared here."""
-    pb = pytest.importorskip("google.protobuf.descriptor_pb2")
-    from google.protobuf import descriptor_pool, message_factory
-
-    F = pb.FieldDescriptorProto
-    proto = pb.FileDescriptorProto(name="example.proto", package="tf", syntax="proto3")
-
-    def message(name, *fields):
-        m = proto.message_type.add(name=name)
-        for number, field, kind, type_name in fields:
-            label = F.LABEL_REPEATED if kind != F.TYPE_MESSAGE or name == "Features" else F.LABEL_OPTIONAL
-            m.field.add(name=field, number=number, type=kind, label=label, type_name=type_name)
-        return m
-
-    for name, kind in (("BytesList", F.TYPE_BYTES), ("FloatList", F.TYPE_FLOAT), ("Int64List", F.TYPE_INT64)):
-        message(name, (1, "value", kind, None))
-    kinds = [(1, "bytes_list", ".tf.BytesList"), (2, "float_list", ".tf.FloatList"), (3, "int64_list", ".tf.Int64List")]
-    feature = message("Feature", *[(n, f, F.TYPE_MESSAGE, t) for n, f, t in kinds])
-    feature.oneof_decl.add(name="kind")
-    for f in feature.field:
-        f.oneof_index = 0
-    entry = message("Features", (1, "feature", F.TYPE_MESSAGE, ".tf.Features.FeatureEntry")).nested_type.add(
-        name="FeatureEntry"
-    )
-    entry.options.map_entry = True
-    entry.field.add(name="key", number=1, type=F.TYPE_STRING, label=F.LABEL_OPTIONAL)
-    entry.field.add(name="value", number=2, type=F.TYPE_MESSAGE, label=F.LABEL_OPTIONAL, type_name=".tf.Feature")
-    message("Example", (1, "features", F.TYPE_MESSAGE, ".tf.Features"))
-    pool = descriptor_pool.DescriptorPool()
-    pool.Add(proto)
-    Example = message_factory.GetMessageClass(pool.FindMessageTypeByName("tf.Example"))
+def test_records_of_an_independent_writer_index_and_decode(tmp_path):
+    """TensorBoard's record writer frames the records; protobuf serialises the Examples,
+    every kind of feature among them, and one with no kind set."""
+    from tensorboard.summary.writer.record_writer import RecordWriter
 
     raw = np.arange(6, dtype=np.float32).tobytes()
-    ex = Example()
-    ex.features.feature["world_pos"].bytes_list.value.append(raw)
-    ex.features.feature["f"].float_list.value.extend([1.5, -2.25])
-    ex.features.feature["i"].int64_list.value.extend([-3, 2**40, 0])
-    got = parse_example(ex.SerializeToString())
-    assert got["world_pos"] == ("bytes", [raw])
+    example = example_pb2.Example()
+    example.features.feature["world_pos"].bytes_list.value.append(raw)
+    example.features.feature["f"].float_list.value.extend([1.5, -2.25])
+    example.features.feature["i"].int64_list.value.extend([-3, 2**40, 0])
+    example.features.feature["empty"].SetInParent()
+    payloads = [example.SerializeToString(), b""]
+    path = tmp_path / "x.tfrecord"
+    with open(path, "wb") as fh:
+        writer = RecordWriter(fh)
+        for payload in payloads:
+            writer.write(payload)
+        writer.flush()
+    spans = index_records(path)
+    assert [span.length for span in spans] == [len(p) for p in payloads]
+    got = decode(path, 0, read_payload(path, 0, spans[0]))
+    assert got["world_pos"] == ("bytes", [raw]) and got["empty"] is None
     assert got["f"].kind == "float" and got["f"].value.tolist() == [1.5, -2.25]
     assert got["i"].kind == "int64" and got["i"].value.tolist() == [-3, 2**40, 0]
-    back = Example.FromString(encode_example({"world_pos": raw, "f": np.array([1.5]), "i": np.array([-3, 7])}))
-    assert back.features.feature["world_pos"].bytes_list.value == [raw]
-    assert list(back.features.feature["f"].float_list.value) == [1.5]
-    assert list(back.features.feature["i"].int64_list.value) == [-3, 7]
+    assert decode(path, 1, read_payload(path, 1, spans[1])) == {}
+    with pytest.raises(DataError, match=r"x.tfrecord: record 7: not a tf.train.Example"):
+        decode(path, 7, b"\xff\xff\xff")
 
 
 # --- conversion ---
@@ -374,15 +350,3 @@ def test_generate_command_converts_a_folder_and_names_a_missing_one(tmp_path):
     assert missing.returncode == 2
     needs = "error: data=flag_simple needs data.source_dir=<folder with meta.json and the .tfrecord files>"
     assert missing.stderr.strip() == needs
-
-
-def test_framing_is_tensorboards_record_framing():
-    """The record writer TensorBoard ships frames the same bytes (an independent writer)."""
-    import io
-
-    from tensorboard.summary.writer.record_writer import RecordWriter
-
-    buffer = io.BytesIO()
-    payload = encode_example({"x": b"\x00" * 5000})
-    RecordWriter(buffer).write(payload)
-    assert buffer.getvalue() == frame(payload)
