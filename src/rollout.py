@@ -95,8 +95,9 @@ def rollout(module, data: Trajectories, start: int, steps: int) -> Prediction:
     hidden = _start_hidden(module, data, start)
     out, extras = [], {name: [] for name in module.targets}
     for k in progress(range(steps), "rollout"):
-        raw, hidden = module.net.step(module.step_inputs(d, _loads(data, start + k)), hidden)
-        accel, extra = module.split_outputs(raw)
+        loads = _loads(data, start + k)
+        raw, hidden = module.net.step(module.step_inputs(d, loads), hidden)
+        accel, extra = module.split_outputs(raw, loads)
         nxt = torch.where(g.fixed, data.displacement[:, start + k + 1], integrate(d[:, 1], d[:, 2], accel, g.dt))
         out.append(nxt)
         for name, value in extra.items():
@@ -122,8 +123,9 @@ def one_step(module, data: Trajectories, start: int = 2) -> Prediction:
     for first in range(0, steps, chunk):
         n = torch.arange(start + first, start + min(first + chunk, steps))
         history = torch.stack([d[:, n - 2], d[:, n - 1], d[:, n]], dim=2)
-        raw, hidden = module.unroll(module.step_inputs(history, _loads(data, n)), hidden)
-        accel, extra = module.split_outputs(raw)
+        loads = _loads(data, n)
+        raw, hidden = module.unroll(module.step_inputs(history, loads), hidden)
+        accel, extra = module.split_outputs(raw, loads)
         preds.append(torch.where(g.fixed, d[:, n + 1], integrate(d[:, n - 1], d[:, n], accel, g.dt)))
         for name, value in extra.items():
             extras[name].append(value)

@@ -164,6 +164,7 @@ def build_module(cfg: DictConfig, dm: TrajectoryDataModule, train_config: str = 
         signature={**signature(cfg, dm), "train_config": train_config},
         nonfinite=str(cfg.train.nonfinite),
         targets=list(dm.targets),
+        loads_through_mass=bool(m.loads_through_mass),
     )
 
 

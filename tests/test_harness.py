@@ -185,21 +185,25 @@ class Oracle(torch.nn.Module):
         return out, hidden
 
 
-def _with_exact_accelerations(tmp_path, data_dir):
+def _with_exact_accelerations(tmp_path, data_dir, *overrides):
     """A Piers module for the tiny beam, its test split and the split's recorded
-    accelerations, standardised as the network would output them."""
-    cfg = run_config(tmp_path, data_dir, "model=piers")
+    accelerations (less the loads' own, where the model learns only the rest),
+    standardised as the network would output them."""
+    cfg = run_config(tmp_path, data_dir, "model=piers", *overrides)
     dm = datamodule(cfg)
     module = build_module(cfg, dm)
     module.attach(dm.graph, dm.statistics)
     test = dm.trajectories("test")
     d = test.displacement
     exact = acceleration(d[:, 1:-2], d[:, 2:-1], d[:, 3:], dm.graph.dt)
+    if module.hparams.loads_through_mass:
+        exact = exact - dm.graph.load_acceleration(test.external_force[:, 2:-1])
     return module, test, module.norm["acceleration"](exact)
 
 
-def test_rollout_of_exact_accelerations_reproduces_the_ground_truth(tmp_path, data_dir):
-    module, test, exact = _with_exact_accelerations(tmp_path, data_dir)
+@pytest.mark.parametrize("loads", ["false", "true"])
+def test_rollout_of_exact_accelerations_reproduces_the_ground_truth(tmp_path, data_dir, loads):
+    module, test, exact = _with_exact_accelerations(tmp_path, data_dir, f"model.loads_through_mass={loads}")
     d = test.displacement
     module.net = Oracle(exact)
     pred, _ = rollout(module, test, 2, test.steps - 3)

@@ -9,6 +9,7 @@ features:                                # per scene (Tables A1-A3); the same ed
   force: ${setting:features.force}
   edge: ${setting:features.edge}
   globals: ${setting:features.globals}
+loads_through_mass: ${setting:loads_through_mass}   # a(n) = M^-1 F(n) + the learned rest (src/graphs/fixed.py)
 hidden_init: zero                        # no hidden state
 loss:
   acc_weight: 1.0
@@ -28,6 +29,7 @@ net:
 # changes them at one scale (src/config.py model_setting). The command line wins.
 settings:
   all:
+    loads_through_mass: false
     noise_std: 0.1
   beam:
     batch_size: 64

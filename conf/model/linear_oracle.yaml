@@ -11,6 +11,7 @@ features:                                # Baseline I's (conf/model/baseline1.ya
   force: ${setting:features.force}
   edge: ${setting:features.edge}
   globals: ${setting:features.globals}
+loads_through_mass: ${setting:loads_through_mass}   # a(n) = M^-1 F(n) + the learned rest (src/graphs/fixed.py)
 hidden_init: zero                        # no hidden state
 loss: {acc_weight: 1.0, force_weight: 0.0, stress_weight: 1.0}
 noise: {std: 0.0, gamma: 0.1}            # fitted to the recorded states as they are
@@ -19,6 +20,8 @@ net:
   ridge: 1.0e-6                          # x the mean of the normal matrix's diagonal
 
 settings:
+  all:
+    loads_through_mass: false
   beam:
     features:
       node: [displacement, boundary, velocity, prev_velocity, prev_acceleration]

@@ -9,6 +9,7 @@ features:                                # what the network sees (Tables A1-A3),
   force: ${setting:features.force}       # loads, used in the node update only (Eq. 5: Ve)
   edge: ${setting:features.edge}
   globals: ${setting:features.globals}
+loads_through_mass: ${setting:loads_through_mass}   # a(n) = M^-1 F(n) + the learned rest (src/graphs/fixed.py)
 hidden_init: physical                    # Eq. 7 (beams: element forces at the window start; meshes:
                                          # mesh-space edges, Tables A2-A3); zero = Baseline II
 loss:
@@ -32,6 +33,8 @@ net:
 # default scale; `<scene>@<scale>` changes them at one scale (src/config.py model_setting).
 # The command line wins over all of them: model.window=100.
 settings:
+  all:
+    loads_through_mass: false
   beam:
     window: 50                           # 1000 in the paper (beam@paper): a 2-core budget
     batch_size: 32

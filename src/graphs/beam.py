@@ -35,7 +35,7 @@ class BeamGraph(FixedGraph):
     history = 3  # steps of displacement every feature set may use: n-2, n-1, n
     edge_forces = True  # element end forces are recorded: the force loss is defined
 
-    def __init__(self, reference, elements, boundary, dt: float, gravity: float) -> None:
+    def __init__(self, reference, elements, boundary, dt: float, gravity: float, mass=None) -> None:
         as_tensor = lambda a, dtype: torch.as_tensor(a, dtype=dtype)  # noqa: E731
         self.reference = as_tensor(reference, torch.float64)  # (N, 2)
         elements = as_tensor(elements, torch.long)  # (E, 2) sender, receiver
@@ -47,6 +47,7 @@ class BeamGraph(FixedGraph):
         self.rest_length = torch.linalg.norm(chord, dim=-1)
         self.dt = float(dt)
         self.gravity = float(gravity)
+        self.mass = None if mass is None else as_tensor(mass, torch.float64)  # (N, 3) lumped, per dof
 
     def node_features(
         self, history: torch.Tensor, force: torch.Tensor | None, names: Collection[str] | None = None
@@ -84,5 +85,6 @@ GRAPH = BeamGraph  # what a checkpoint's graph is rebuilt as
 def from_split(data) -> BeamGraph:
     """The graph of a beam data set (a ``TrajectorySet``)."""
     return BeamGraph(
-        data["reference_position"], data["elements"], data["boundary"], data.attrs["dt"], data.attrs["gravity"]
+        data["reference_position"], data["elements"], data["boundary"], data.attrs["dt"], data.attrs["gravity"],
+        data.arrays.get("mass"),
     )

@@ -18,6 +18,14 @@ class FixedGraph:
     reference: torch.Tensor
     dt: float
     gravity: float
+    mass: torch.Tensor | None  # (N, D) lumped mass per degree of freedom, where the data record it
+
+    def load_acceleration(self, force: torch.Tensor) -> torch.Tensor:
+        """What the loads alone accelerate, M^-1 F(n), ``(..., N, D)``: with a lumped mass
+        the part of a(n) = M^-1 (F(n) - internal and damping forces) that needs no learning
+        (exact for the explicit scheme at one substep per recorded step)."""
+        mass = self.mass.to(force.dtype)
+        return torch.where(mass > 0, force / mass.clamp_min(torch.finfo(force.dtype).tiny), torch.zeros_like(force))
 
     @property
     def n_nodes(self) -> int:

@@ -36,7 +36,7 @@ class MeshGraph(FixedGraph):
     history = 3
     edge_forces = False  # forces act inside triangles, not along edges: no force loss
 
-    def __init__(self, reference, mesh_pos, cells, node_type, boundary, dt: float, gravity: float) -> None:
+    def __init__(self, reference, mesh_pos, cells, node_type, boundary, dt: float, gravity: float, mass=None) -> None:
         edges = torch.as_tensor(mesh_edges(np.asarray(cells)), dtype=torch.long)
         self.senders = torch.cat([edges[:, 0], edges[:, 1]])
         self.receivers = torch.cat([edges[:, 1], edges[:, 0]])
@@ -47,6 +47,7 @@ class MeshGraph(FixedGraph):
         self.mesh_edge = self._with_norm(u[self.receivers] - u[self.senders])  # (2U, 3)
         self.dt = float(dt)
         self.gravity = float(gravity)
+        self.mass = None if mass is None else torch.as_tensor(mass, dtype=torch.float64)  # (N, 3) lumped
 
     def node_features(
         self, history: torch.Tensor, force: torch.Tensor | None, names: Collection[str] | None = None
@@ -86,5 +87,5 @@ def from_split(data) -> MeshGraph:
     gravity = np.linalg.norm(np.atleast_1d(np.asarray(data.attrs.get("gravity", 0.0), dtype=float)))
     return MeshGraph(
         data["reference_position"], data["mesh_pos"], data["cells"], data["node_type"], data["boundary"],
-        data.attrs["dt"], float(gravity),
+        data.attrs["dt"], float(gravity), data.arrays.get("mass"),
     )

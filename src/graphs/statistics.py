@@ -14,7 +14,8 @@ Statistics = dict[str, tuple[torch.Tensor, torch.Tensor]]
 
 def feature_statistics(graph, trajectories) -> Statistics:
     """Mean and std of every node, edge and global feature the graph offers, of the
-    target accelerations (free degrees of freedom only), of the physical hidden states
+    target accelerations (free degrees of freedom only; and, where the graph knows its
+    masses and there are loads, of the accelerations less M^-1 F), of the physical hidden states
     and of any extra targets, over all predicted steps n = 2 .. T-2 of every training
     trajectory."""
     moments: dict[str, RunningMoments] = defaultdict(RunningMoments)
@@ -27,7 +28,10 @@ def feature_statistics(graph, trajectories) -> Statistics:
         force = None if loads is None else loads[i, 2 : steps - 1]
         for name, x in {**graph.node_features(history, force), **graph.edge_features(history)}.items():
             moments[name].add(x)
-        moments["acceleration"].add(acceleration(d[1 : steps - 2], d[2 : steps - 1], d[3:steps], graph.dt), free)
+        accel = acceleration(d[1 : steps - 2], d[2 : steps - 1], d[3:steps], graph.dt)
+        moments["acceleration"].add(accel, free)
+        if force is not None and graph.mass is not None:  # what is left to learn when the loads go through M^-1
+            moments["acceleration_less_loads"].add(accel - graph.load_acceleration(force), free)
         forces = None if trajectories.internal_force is None else trajectories.internal_force[i]
         moments["hidden"].add(graph.physical_hidden(forces, torch.Size([1])))
         for name, values in trajectories.targets.items():

@@ -53,6 +53,7 @@ class SimulatorModule(L.LightningModule):
         signature: dict[str, Any],
         nonfinite: str = "stop",
         targets: list[str] | None = None,
+        loads_through_mass: bool = False,
     ) -> None:
         super().__init__()
         self.save_hyperparameters()
@@ -136,7 +137,10 @@ class SimulatorModule(L.LightningModule):
                 self.norm[group].fit(
                     torch.cat([statistics[n][0] for n in names]), torch.cat([statistics[n][1] for n in names])
                 )
-        self.norm["acceleration"].fit(*statistics["acceleration"])
+        if self.hparams.loads_through_mass and "acceleration_less_loads" not in statistics:
+            raise ConfigError("model.loads_through_mass=true needs a scene with loads and recorded masses")
+        self.norm["acceleration"].fit(*statistics["acceleration_less_loads" if self.hparams.loads_through_mass
+                                                    else "acceleration"])
         self.noise_scale.copy_(self.hparams.noise["std"] * statistics["velocity"][1] * graph.dt)
         self.norm["hidden"].fit(*statistics["hidden"])
         for name in self.targets:
@@ -186,10 +190,15 @@ class SimulatorModule(L.LightningModule):
         inputs with a time axis, and the hidden state after the last step."""
         return self.net.unroll(inputs, hidden)
 
-    def split_outputs(self, out: torch.Tensor) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-        """Standardised outputs -> physical accelerations and extra targets."""
+    def split_outputs(
+        self, out: torch.Tensor, force: torch.Tensor | None
+    ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """Standardised outputs and the step's loads -> physical accelerations (with the
+        loads' own, M^-1 F, where the model learns only the rest) and extra targets."""
         spec_out = self.norm["acceleration"].mean.shape[0]
         accel = self.norm["acceleration"].inverse(out[..., :spec_out])
+        if self.hparams.loads_through_mass:
+            accel = accel + self.graph.load_acceleration(force)
         extras, first = {}, spec_out
         for name in self.targets:
             size = self.norm[name].mean.shape[0]
@@ -225,6 +234,8 @@ class SimulatorModule(L.LightningModule):
         w = following.shape[1]
         history = torch.stack([d[:, 0:w], d[:, 1 : w + 1], d[:, 2 : w + 2]], dim=2)
         accel = acceleration(d[:, 1 : w + 1], d[:, 2 : w + 2], following, self.graph.dt)
+        if self.hparams.loads_through_mass:  # the network learns what the loads alone do not explain
+            accel = accel - self.graph.load_acceleration(batch["external_force"])
         targets = {"acceleration": self.norm["acceleration"](accel)}
         targets |= {name: self.norm[name](batch[name]) for name in self.targets}
         return self.step_inputs(history, batch.get("external_force")), targets

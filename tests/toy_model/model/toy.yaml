@@ -8,6 +8,7 @@ features:                                # what it sees, names from src/graphs/<
   force: ${setting:features.force}
   edge: ${setting:features.edge}
   globals: ${setting:features.globals}
+loads_through_mass: false
 hidden_init: zero                        # no hidden state
 loss: {acc_weight: 1.0, force_weight: 0.0, stress_weight: 1.0}
 noise: {std: 0.0, gamma: 0.1}
