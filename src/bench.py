@@ -439,11 +439,103 @@ def growth_exponent(nodes: pd.Series, cost: pd.Series) -> float:
     return float(np.polyfit(np.log(nodes[ok].astype(float)), np.log(cost[ok].astype(float)), 1)[0])
 
 
+IMPLEMENTATIONS = ("ours", "plain", "pyg")  # our networks, and their peers (src/peers/)
+
+
+def peak_memory_bytes(run) -> int:
+    """The most tensor memory ``run()`` holds at once beyond what it started with: on the CPU
+    from the profiler's allocation events (each alloc and free, in time order), on CUDA the
+    caching allocator's peak."""
+    if torch.cuda.is_available() and torch.cuda.is_initialized():
+        torch.cuda.reset_peak_memory_stats()
+        before = torch.cuda.memory_allocated()
+        run()
+        return torch.cuda.max_memory_allocated() - before
+    from torch.profiler import ProfilerActivity, profile
+
+    with profile(activities=[ProfilerActivity.CPU], profile_memory=True) as prof:
+        run()
+    events = sorted((e for e in prof.profiler.kineto_results.events() if e.name() == "[memory]"),
+                    key=lambda e: e.start_ns())
+    live = peak = 0
+    for event in events:
+        live += event.nbytes()
+        peak = max(peak, live)
+    return peak
+
+
+def interleaved_seconds(runs: dict[str, Any], rounds: int, number: int) -> dict[str, list[float]]:
+    """Seconds per call of each of ``runs`` (``torch.utils.benchmark.Timer``, ``number``
+    calls a measurement), the runs taking turns in each of ``rounds`` rounds, so that a
+    shared machine's slow spells fall on all of them alike."""
+    from torch.utils.benchmark import Timer
+
+    timers = {name: Timer(stmt="run()", globals={"run": run}) for name, run in runs.items()}
+    for run in runs.values():  # warm-up: kernels built, caches filled
+        run()
+    seconds: dict[str, list[float]] = {name: [] for name in runs}
+    for _ in range(rounds):
+        for name, timer in timers.items():
+            seconds[name].append(timer.timeit(number).mean)
+    return seconds
+
+
+def bench_peers(overrides: list[str], options: argparse.Namespace) -> pd.DataFrame:
+    """Our networks against the same networks written in plain PyTorch and in PyTorch
+    Geometric (src/peers/, the same weights): a training iteration (forward, backward,
+    Adam on one batch) and a batched rollout step over the test windows, timed in turns
+    (median and spread over the rounds) with the same sizes, batches and threads, and
+    each one's peak memory."""
+    from src.evaluate import rollout_windows
+    from src.peers import peer_of
+    from src.rollout import rollout
+
+    device = options.device
+    rows = []
+    for model in options.models:
+        cfg, dm, module = untrained_model([f"model={model}", "data=elastic_beam"], overrides, device)
+        nets = {"ours": module.net, **{kind: peer_of(module, kind) for kind in IMPLEMENTATIONS[1:]}}
+        optimisers = {name: torch.optim.Adam(net.parameters(), lr=1e-4) for name, net in nets.items()}
+        batch = {k: v.to(device) for k, v in next(iter(dm.train_dataloader())).items()}
+        windows = rollout_windows(dm.trajectories("test"), [2], options.steps).to(device)
+
+        def train(name: str) -> None:
+            module.net = nets[name]
+            loss = module.window_loss(batch, train=True)["loss"]
+            optimisers[name].zero_grad()
+            loss.backward()
+            optimisers[name].step()
+
+        def roll(name: str) -> None:
+            module.net = nets[name]
+            rollout(module, windows, start=2, steps=options.steps)
+
+        for task, fn, per in (("train", train, 1), ("rollout", roll, options.steps * windows.displacement.shape[0])):
+            runs = {name: (lambda name=name: fn(name)) for name in nets}
+            seconds = interleaved_seconds(runs, options.repeats, number=1)
+            memory = {name: peak_memory_bytes(run) for name, run in runs.items()}
+            ours = float(np.median(seconds["ours"]))
+            for name, values in seconds.items():
+                median = float(np.median(values))
+                rows.append({
+                    "scene": cfg.data.name, "scale": cfg.scale.name, "model": cfg.model.name, "task": task,
+                    "implementation": name, "seconds": median / per,
+                    "spread": (float(np.max(values)) - float(np.min(values))) / per, "rounds": len(values),
+                    "peak_mb": round(memory[name] / 2**20, 1), "ratio_to_ours": round(median / ours, 3),
+                    "unit": "per iteration" if task == "train" else "per trajectory-step",
+                    **provenance_columns("peers", overrides, device),
+                })
+                print(f"{cfg.model.name} on {cfg.data.name}, {task}, {name}: {median / per:.4g} s {rows[-1]['unit']} "
+                      f"({median / ours:.2f} x ours), peak {rows[-1]['peak_mb']} MB")
+    return pd.DataFrame(rows)
+
+
 BENCHES = {
     "generate": (bench_generate, "generate.csv"),
     "train": (bench_train, "train.csv"),
     "rollout": (bench_rollout, "rollout.csv"),
     "scaling": (bench_scaling, "scaling.csv"),
+    "peers": (bench_peers, "peers.csv"),
 }
 
 
@@ -452,7 +544,7 @@ def record(name: str, rows: pd.DataFrame, results_dir: Path) -> Path:
     path = results_dir / "bench" / name
     if path.exists():
         old = read_bench_csv(path)
-        keys = [k for k in ("scene", "scale", "model", "device") if k in rows.columns]
+        keys = [k for k in ("scene", "scale", "model", "task", "implementation", "device") if k in rows.columns]
         keep = ~old.set_index(keys).index.isin(rows.set_index(keys).index)
         rows = pd.concat([old[keep], rows], ignore_index=True)
     write_text(path, rows.to_csv(index=False))
@@ -470,10 +562,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--iterations", type=positive_int, default=20, help="timed training iterations (train)")
     parser.add_argument("--nodes", type=positive_ints, default=[100, 300, 1000, 3000, 10000],
                         help="about these many mesh nodes (scaling: the default mesh's divisions, scaled)")
-    parser.add_argument("--models", type=lambda v: v.split(","), default=["piers", "baseline1"], help="scaling")
-    parser.add_argument("--steps", type=positive_int, default=10, help="timed rollout steps per trajectory (scaling)")
+    parser.add_argument("--models", type=lambda v: v.split(","), default=["piers", "baseline1"], help="scaling, peers")
+    parser.add_argument("--steps", type=positive_int, default=10, help="timed rollout steps per trajectory (scaling, "
+                        "peers)")
     parser.add_argument("--substeps", type=positive_int, default=20, help="timed solver substeps (scaling)")
-    parser.add_argument("--repeats", type=positive_int, default=2, help="best of this many timings (scaling)")
+    parser.add_argument("--repeats", type=positive_int, default=2, help="best of this many timings (scaling); "
+                        "rounds of timings (peers)")
     parser.add_argument("--device", type=bench_device, default="cpu", help="cpu or cuda (train, rollout, scaling)")
     parser.add_argument("--results", type=Path, default=provenance.ROOT / "results", help="writes <results>/bench/")
     parser.add_argument("overrides", nargs="*", help="Hydra overrides such as data=elastic_beam")

@@ -167,3 +167,18 @@ def test_a_scaling_target_is_met_only_if_rollouts_and_training_both_meet_it(tmp_
     verdicts = {line.split("|")[2].strip(): line.split("|")[-2].strip() for line in summary.splitlines()
                 if line.startswith("| plate")}
     assert verdicts == {"piers": "meets nodes^1", "baseline1": "misses nodes^1", "slow": "misses nodes^1"}
+
+
+def test_peers_benchmark_sets_our_networks_beside_plain_pytorch_and_pyg(tmp_path):
+    out = tmp_path / "results"
+    done = bench(out, "peers", "scale=tiny", "--repeats", "2", "--steps", "3", f"paths.data_dir={tmp_path / 'data'}")
+    rows = pd.read_csv(out / "bench" / "peers.csv")
+    assert sorted(set(zip(rows.model, rows.task, rows.implementation))) == sorted(
+        (m, t, i) for m in ("baseline1", "piers") for t in ("rollout", "train") for i in ("ours", "plain", "pyg"))
+    assert (rows.seconds > 0).all() and (rows.spread >= 0).all() and (rows.rounds == 2).all()
+    assert (rows[rows.implementation == "ours"].ratio_to_ours == 1).all()
+    ours = rows[rows.implementation == "ours"].set_index(["model", "task"]).seconds
+    for _, row in rows.iterrows():  # each ratio is of the medians the row and ours' row report
+        assert row.ratio_to_ours == pytest.approx(row.seconds / ours[row.model, row.task], rel=0.01)
+    assert (rows[rows.task == "train"].peak_mb > 0).all()  # training holds activations for the backward pass
+    assert "x ours" in done.stdout and rows.threads.iloc[0] > 0 and rows.commit.notna().all()

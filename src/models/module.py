@@ -76,14 +76,10 @@ class SimulatorModule(L.LightningModule):
                     )
             sizes[group] = sum(tables[group][n] for n in self.features[group])
         net_cfg = OmegaConf.create(net) if not isinstance(net, DictConfig) else net
-        self.net = instantiate(
-            net_cfg,
-            node_in=sizes["node"],
-            force_in=sizes["force"],
-            edge_in=sizes["edge"],
-            global_in=sizes["globals"],
-            out=spec.OUTPUT_SIZE + sum(spec.EXTRA_TARGETS[t] for t in self.targets),
-        )
+        # What the network is built for: its input groups' and its output's channels.
+        self.io_sizes = {f"{g}_in": sizes[g] for g in ("node", "force", "edge")} | {"global_in": sizes["globals"]}
+        self.io_sizes["out"] = spec.OUTPUT_SIZE + sum(spec.EXTRA_TARGETS[t] for t in self.targets)
+        self.net = instantiate(net_cfg, **self.io_sizes)
         if nonfinite not in ("stop", "skip"):
             raise ConfigError(f"train.nonfinite={nonfinite!r} is unknown; expected stop or skip")
         if hidden_init not in ("physical", "zero"):
