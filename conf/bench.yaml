@@ -8,6 +8,12 @@ targets:
     plate: 10.0                  # performance issue
     cloth: 10.0
   scaling_exponent: 1.0          # learned-model cost per step ~ nodes^exponent, at most this
+  quality:                       # time to quality: validation 1-step RMSE at most these x zero acceleration's
+    elastic_beam: [0.5, 0.2]     # learning issue
+    plate: [0.5]
+  peer_ratio:                    # the fastest peer's time / ours, at least (peers issue)
+    any: 1.0                     # never slower than a peer, in training and rollout
+    piers: 1.5                   # Piers, where the fused kernel and the grouping apply
   generate_seconds:              # data generation, per scene and scale
     elastic_beam/paper: 120
     plate/default: 300

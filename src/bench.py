@@ -530,12 +530,56 @@ def bench_peers(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
     return pd.DataFrame(rows)
 
 
+PLAIN_PEERS = {"piers": "src.peers.plain.PlainPiers", "baseline1": "src.peers.plain.PlainEncodeProcessDecode"}
+QUALITY_CURVE = "val/one_step_vs_zero_acceleration"  # logged at every validation (src/models/module.py)
+
+
+def bench_quality(overrides: list[str], options: argparse.Namespace) -> pd.DataFrame:
+    """Time to quality: the wall time from the start of a run until its validation one-step
+    RMSE first falls to each of the scene's fractions (conf/bench.yaml) of the
+    zero-acceleration predictor's, for each model trained by the harness as it is and with
+    its network swapped for the plain-PyTorch peer (the same recipe, data, seed and
+    validations). Resolution: one validation (``train.val_every`` steps)."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    from src.run import train_and_evaluate
+
+    thresholds = list(OmegaConf.load(provenance.ROOT / "conf" / "bench.yaml").targets.quality.get(
+        run_config(["data=elastic_beam"], overrides).data.name, [0.5]))
+    rows = []
+    for model in options.models:
+        for implementation in ("ours", "plain"):
+            swap = [f"model.net._target_={PLAIN_PEERS[model]}"] if implementation == "plain" else []
+            with tempfile.TemporaryDirectory() as out:
+                where = f"paths.output_dir={out}"
+                cfg = run_config([f"model={model}", "data=elastic_beam"], [*overrides, *swap, where])
+                started = time.time()
+                metrics = train_and_evaluate(cfg)
+                events = EventAccumulator(str(Path(out) / "tensorboard"), size_guidance={"scalars": 0})
+                events.Reload()
+                curve = events.Scalars(QUALITY_CURVE)
+            row = {"scene": cfg.data.name, "scale": cfg.scale.name, "model": cfg.model.name,
+                   "implementation": implementation, "train_seconds": round(metrics["train_seconds"], 1),
+                   "final_ratio": round(curve[-1].value, 4), "test_one_step_vs_zero": round(
+                       metrics["one_step_rmse"] / metrics["reference"]["one_step_rmse"], 4)}
+            for fraction in thresholds:
+                reached = next((p for p in curve if p.value <= fraction), None)
+                row[f"seconds_to_{fraction:g}"] = None if reached is None else round(reached.wall_time - started, 1)
+                row[f"steps_to_{fraction:g}"] = None if reached is None else reached.step
+            rows.append({**row, **provenance_columns("quality", overrides, options.device)})
+            print(f"{model} ({implementation}) on {cfg.data.name}: " + ", ".join(
+                f"{f:g} x zero acceleration after {row[f'seconds_to_{f:g}']} s" for f in thresholds)
+                + f"; at the end {row['final_ratio']:.3f} x (test {row['test_one_step_vs_zero']:.3f} x)")
+    return pd.DataFrame(rows)
+
+
 BENCHES = {
     "generate": (bench_generate, "generate.csv"),
     "train": (bench_train, "train.csv"),
     "rollout": (bench_rollout, "rollout.csv"),
     "scaling": (bench_scaling, "scaling.csv"),
     "peers": (bench_peers, "peers.csv"),
+    "quality": (bench_quality, "quality.csv"),
 }
 
 

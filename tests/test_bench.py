@@ -182,3 +182,16 @@ def test_peers_benchmark_sets_our_networks_beside_plain_pytorch_and_pyg(tmp_path
         assert row.ratio_to_ours == pytest.approx(row.seconds / ours[row.model, row.task], rel=0.01)
     assert (rows[rows.task == "train"].peak_mb > 0).all()  # training holds activations for the backward pass
     assert "x ours" in done.stdout and rows.threads.iloc[0] > 0 and rows.commit.notna().all()
+
+
+def test_quality_benchmark_times_ours_and_the_plain_peer_to_each_fraction_of_zero_acceleration(tmp_path):
+    out = tmp_path / "results"
+    done = bench(out, "quality", "scale=tiny", "--models", "baseline1", f"paths.data_dir={tmp_path / 'data'}")
+    rows = pd.read_csv(out / "bench" / "quality.csv")
+    assert list(rows.implementation) == ["ours", "plain"] and (rows.train_seconds > 0).all()
+    for fraction in ("0.5", "0.2"):  # the beam's targets (conf/bench.yaml)
+        unreached = rows[f"seconds_to_{fraction}"].isna()
+        # never reached where even the last validation was above it
+        assert (unreached | (rows.final_ratio <= float(fraction)) | rows[f"steps_to_{fraction}"].notna()).all()
+        assert (rows[f"seconds_to_{fraction}"].dropna() > 0).all()
+    assert "x zero acceleration after" in done.stdout
