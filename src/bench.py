@@ -530,6 +530,11 @@ def bench_peers(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
     return pd.DataFrame(rows)
 
 
+def first_reached(curve: list[Any], fraction: float) -> Any | None:
+    """The first point of a logged curve (TensorBoard scalar events) at or below ``fraction``."""
+    return next((point for point in curve if point.value <= fraction), None)
+
+
 PLAIN_PEERS = {"piers": "src.peers.plain.PlainPiers", "baseline1": "src.peers.plain.PlainEncodeProcessDecode"}
 QUALITY_CURVE = "val/one_step_vs_zero_acceleration"  # logged at every validation (src/models/module.py)
 
@@ -563,7 +568,7 @@ def bench_quality(overrides: list[str], options: argparse.Namespace) -> pd.DataF
                    "final_ratio": round(curve[-1].value, 4), "test_one_step_vs_zero": round(
                        metrics["one_step_rmse"] / metrics["reference"]["one_step_rmse"], 4)}
             for fraction in thresholds:
-                reached = next((p for p in curve if p.value <= fraction), None)
+                reached = first_reached(curve, fraction)
                 row[f"seconds_to_{fraction:g}"] = None if reached is None else round(reached.wall_time - started, 1)
                 row[f"steps_to_{fraction:g}"] = None if reached is None else reached.step
             rows.append({**row, **provenance_columns("quality", overrides, options.device)})

@@ -190,8 +190,16 @@ def test_quality_benchmark_times_ours_and_the_plain_peer_to_each_fraction_of_zer
     rows = pd.read_csv(out / "bench" / "quality.csv")
     assert list(rows.implementation) == ["ours", "plain"] and (rows.train_seconds > 0).all()
     for fraction in ("0.5", "0.2"):  # the beam's targets (conf/bench.yaml)
-        unreached = rows[f"seconds_to_{fraction}"].isna()
-        # never reached where even the last validation was above it
-        assert (unreached | (rows.final_ratio <= float(fraction)) | rows[f"steps_to_{fraction}"].notna()).all()
-        assert (rows[f"seconds_to_{fraction}"].dropna() > 0).all()
+        assert rows[f"seconds_to_{fraction}"].isna().eq(rows[f"steps_to_{fraction}"].isna()).all()
     assert "x zero acceleration after" in done.stdout
+
+
+def test_time_to_quality_is_the_first_validation_at_or_below_the_fraction():
+    from types import SimpleNamespace
+
+    from src.bench import first_reached
+
+    curve = [SimpleNamespace(step=s, wall_time=10.0 * s, value=v) for s, v in ((50, 0.9), (100, 0.45), (150, 0.5),
+                                                                             (200, 0.19))]
+    assert first_reached(curve, 0.5).step == 100 and first_reached(curve, 0.2).step == 200
+    assert first_reached(curve, 0.1) is None
