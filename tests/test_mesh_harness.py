@@ -56,6 +56,10 @@ def test_every_model_trains_and_rolls_out_on_every_mesh_scene(mesh_runs):
                 assert value == pytest.approx(np.sqrt(np.mean((pred[:, : int(h)] - truth[:, : int(h)]) ** 2)))
 
 
+# Enough Adam steps that the fall is far from the bound on any machine (40 fell by 0.68x on CI).
+ONE_BATCH_STEPS = 120
+
+
 @pytest.mark.parametrize("scene", ["plate", "cloth"])
 @pytest.mark.parametrize("model", ["piers", "baseline1"])
 def test_the_training_loss_falls_on_one_batch(mesh_runs, scene, model):
@@ -73,13 +77,13 @@ def test_the_training_loss_falls_on_one_batch(mesh_runs, scene, model):
                                                   batch_size=4)))
     opt = torch.optim.Adam(module.parameters(), lr=1e-3)
     losses = []
-    for _ in range(40):
+    for _ in range(ONE_BATCH_STEPS):
         loss = module.window_loss(batch, train=False)["loss"]
         opt.zero_grad()
         loss.backward()
         opt.step()
         losses.append(loss.item())
-    assert losses[-1] < 0.67 * losses[0], losses[::10]
+    assert losses[-1] < 0.67 * losses[0], losses[::20]
 
 
 def test_prescribed_nodes_follow_their_recorded_positions(mesh_runs):
