@@ -66,6 +66,7 @@ def check_values(cfg: DictConfig) -> None:
     for key in ("lr_start", "lr_end"):
         positive(cfg.train, key, "train")
     non_negative(cfg.train, "gradient_clip", "train")
+    within(cfg.train, "lr_hold", "train", 1.0)
     check_model(cfg.model)
     steps = OmegaConf.select(cfg, "data.steps", throw_on_missing=False)  # null: a file's own length (flag_simple)
     if isinstance(steps, int):
@@ -159,7 +160,7 @@ def build_module(cfg: DictConfig, dm: TrajectoryDataModule, train_config: str = 
         hidden_init=str(m.hidden_init),
         loss=OmegaConf.to_container(m.loss, resolve=True),
         noise=OmegaConf.to_container(m.noise, resolve=True),
-        optimizer={"lr_start": float(cfg.train.lr_start), "lr_end": float(cfg.train.lr_end)},
+        optimizer={key: float(cfg.train[key]) for key in ("lr_start", "lr_end", "lr_hold")},
         val_horizon=int(cfg.train.val_horizon),
         signature={**signature(cfg, dm), "train_config": train_config},
         nonfinite=str(cfg.train.nonfinite),

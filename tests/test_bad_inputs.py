@@ -73,6 +73,7 @@ RUN_CONFIG_CASES = {
     "no validation rollout": (["train.val_horizon=0"], "train.val_horizon=0 must be a positive integer"),
     "negative learning rate": (["train.lr_start=-1"], "train.lr_start=-1 must be a positive number"),
     "zero final learning rate": (["train.lr_end=0"], "train.lr_end=0 must be a positive number"),
+    "learning rate held past the end": (["train.lr_hold=1.0"], "train.lr_hold=1.0 must be a number in [0, 1)"),
     "negative clip": (["train.gradient_clip=-1"], "train.gradient_clip=-1 must be a number >= 0"),
     "zero horizon": (["eval.horizons=[0]"], "eval.horizons=[0] must be a non-empty list of positive integers"),
     "no horizons": (["eval.horizons=[]"], "eval.horizons=[] must be a non-empty list of positive integers"),

@@ -24,6 +24,7 @@ net:
   width: 128
   layers: 2
   message_passing: ${setting:message_passing}
+  layer_norm: ${setting:layer_norm}      # MeshGraphNets' LayerNorm after every MLP but the decoder
 
 # The values above that differ by scene and scale, at the default scale; `<scene>@<scale>`
 # changes them at one scale (src/config.py model_setting). The command line wins.
@@ -31,15 +32,19 @@ settings:
   all:
     loads_through_mass: false
     noise_std: 0.1
-  beam:
-    batch_size: 64
-    message_passing: 10
+    layer_norm: true
+  beam:                                  # docs/learning_study.md
+    batch_size: 256                      # 4 x the windows of 10 message-passing steps for the same time
+    message_passing: 2                   # 10 in the paper: an element's forces need one hop
+    noise_std: 0.03                      # 0.1 shifts the targets by most of an acceleration's std
+    layer_norm: false                    # LayerNorm hides the load amplitude (three decades)
+    loads_through_mass: true             # 1-step 4.5e-5 -> 3.8e-5 m, 700-step 0.17 -> 0.12 m (seed 0)
     features:                            # Vd, Ve, the two latest velocities and the previous acceleration
       node: [displacement, boundary, velocity, prev_velocity, prev_acceleration]
       force: [external_force]
       edge: [prev_chord, chord]
       globals: [gravity, dt]
-  beam@paper: {batch_size: 1}
+  beam@paper: {batch_size: 1, message_passing: 10, noise_std: 0.1, layer_norm: true, loads_through_mass: false}
   beam@tiny: {batch_size: 8, message_passing: 2}
   plate:
     batch_size: 8

@@ -21,7 +21,8 @@ noise:
   gamma: 0.1                             # noise on plate and cloth only
 net:
   _target_: src.models.piers.Piers
-  hidden_size: 6                         # = the six element end forces
+  hidden_size: ${setting:hidden_size}    # the first channels are the physical state (the six
+                                         # element end forces on a beam), the rest start at zero
   node_size: 9                           # node update output (Table A1: MLP 128*128*9)
   width: 128
   layers: 2
@@ -35,17 +36,19 @@ net:
 settings:
   all:
     loads_through_mass: false
-  beam:
+    hidden_size: 6                       # the paper's: the six element end forces
+  beam:                                  # docs/learning_study.md
+    hidden_size: 32                      # 6 bounded GRU channels are too narrow (1-step 0.33 -> 0.22 x)
     window: 50                           # 1000 in the paper (beam@paper): a 2-core budget
     batch_size: 32
     message_passing: 1                   # a wave crosses an element in ~10 steps: one hop per step keeps up
     noise_std: 0.0
-    features:                            # Eq. 5-6 and u = (g, dt), Eq. 4
-      node: [prev_displacement, displacement, boundary]
+    features:                            # Eq. 5-6 and u = (g, dt), Eq. 4; Eq. 5's d(n-1), d(n) as
+      node: [velocity, displacement, boundary]   # (d(n) - d(n-1)) / dt, d(n): the velocity at its own scale
       force: [external_force]
       edge: [prev_chord, chord]          # (cos, sin, dl) at n-1 and n
       globals: [gravity, dt]
-  beam@paper: {window: 1000, batch_size: 1}
+  beam@paper: {window: 1000, batch_size: 1, hidden_size: 6, features: {node: [prev_displacement, displacement, boundary]}}
   beam@tiny: {window: 10, batch_size: 4}
   plate:                                 # Table A2: 20-step windows
     window: 20

@@ -382,6 +382,10 @@ class SimulatorModule(L.LightningModule):
         adam = torch.optim.Adam(self.parameters(), lr=opt["lr_start"])
         total = max(int(self.trainer.max_steps), 1)
         ratio = opt["lr_end"] / opt["lr_start"]
-        # Exponential decay from lr_start to lr_end over the run (paper Sec. 4).
-        schedule = torch.optim.lr_scheduler.LambdaLR(adam, lambda step: ratio ** min(step / total, 1.0))
+        # lr_start over the first lr_hold of the run, then exponential decay to lr_end (paper
+        # Sec. 4 decays from the first step, lr_hold 0: at a CPU budget of ~1000 steps that
+        # leaves most of the run at rates too small to make progress).
+        hold = int(opt["lr_hold"] * total)
+        schedule = torch.optim.lr_scheduler.LambdaLR(
+            adam, lambda step: ratio ** min(max(step - hold, 0) / max(total - hold, 1), 1.0))
         return {"optimizer": adam, "lr_scheduler": {"scheduler": schedule, "interval": "step"}}

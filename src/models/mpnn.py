@@ -31,15 +31,16 @@ class EncodeProcessDecode(nn.Module):
         width: int,
         layers: int,
         message_passing: int,
+        layer_norm: bool = True,
     ) -> None:
         super().__init__()
-        self.node_encoder = mlp(node_in + force_in + global_in, width, layers, latent, layer_norm=True)
-        self.edge_encoder = mlp(edge_in, width, layers, latent, layer_norm=True)
+        self.node_encoder = mlp(node_in + force_in + global_in, width, layers, latent, layer_norm=layer_norm)
+        self.edge_encoder = mlp(edge_in, width, layers, latent, layer_norm=layer_norm)
         self.edge_blocks = nn.ModuleList(
-            mlp(3 * latent, width, layers, latent, layer_norm=True) for _ in range(message_passing)
+            mlp(3 * latent, width, layers, latent, layer_norm=layer_norm) for _ in range(message_passing)
         )
         self.node_blocks = nn.ModuleList(
-            mlp(2 * latent, width, layers, latent, layer_norm=True) for _ in range(message_passing)
+            mlp(2 * latent, width, layers, latent, layer_norm=layer_norm) for _ in range(message_passing)
         )
         self.decoder = mlp(latent, width, layers, out)
         self.widest = max(width, latent)

@@ -21,6 +21,7 @@ train:
   gradient_clip: 1.0
   lr_start: 1.0e-3
   lr_end: 1.0e-5
+  lr_hold: 0.0                   # the paper's decay from the first step
 eval:
   horizons: [50, 100, 150, 200, 250, 300, 350, 398]   # Table 6's; 398, not 400: 401 frames, rollouts start at 2
   starts: [2]

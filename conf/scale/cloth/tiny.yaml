@@ -19,6 +19,7 @@ train:
   gradient_clip: 1.0
   lr_start: 1.0e-3
   lr_end: 1.0e-5
+  lr_hold: 0.7                   # lr_start for 70 % of the run, then the decay: docs/learning_study.md
 eval:
   horizons: [10, 20, 30]
   starts: [2]

@@ -20,6 +20,7 @@ train:
   gradient_clip: 1.0
   lr_start: 1.0e-3
   lr_end: 1.0e-5
+  lr_hold: 0.0                   # the paper's decay from the first step
 eval:
   horizons: [100, 200, 300, 400, 500, 600, 700]
   starts: [2, 602, 1202]

@@ -18,6 +18,7 @@ train:
   gradient_clip: 1.0
   lr_start: 1.0e-4               # Sec. 4.3: 1e-4 -> 1e-6
   lr_end: 1.0e-6
+  lr_hold: 0.7                   # lr_start for 70 % of the run, then the decay: docs/learning_study.md
 eval:
   horizons: [50, 100, 150, 200, 250, 300, 350]   # Table 5's
   starts: [2]

@@ -18,6 +18,7 @@ train:                           # Sec. 4.3, Table A2
   gradient_clip: 1.0
   lr_start: 1.0e-4
   lr_end: 1.0e-6
+  lr_hold: 0.0                   # the paper's decay from the first step
 eval:
   horizons: [50, 100, 150, 200, 250, 300, 350]
   starts: [2]
