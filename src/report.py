@@ -5,7 +5,8 @@ or one table of the runs of one sweep or folder.
     python -m src.report results/runs/multirun/<time>     # a sweep's runs: summary.{md,csv} there
     python -m src.report <folder of runs> [--out <folder>]
 
-The paper's tables per scene and scale (src/reports/tables.py) with their vibration-
+The paper's tables per scene and scale (src/reports/tables.py), ours beside the paper's
+(src/reports/paper.py), with their vibration-
 pattern errors (src/reports/vibration.py), each study's table and
 plot (src/reports/studies.py), the figures of both from the saved rollouts and logs
 (src/reports/figures.py), the benchmark summary and scaling plots from results/bench/*.csv
@@ -23,6 +24,7 @@ from src.errors import DataError
 from src.reports.bench import write_bench_summary
 from src.reports.figures import write_figures
 from src.reports.index import write_index
+from src.reports.paper import write_paper_comparison
 from src.reports.studies import setting, swept_key, write_studies, write_summary
 from src.reports.tables import DISPLACEMENT, collect, write_tables
 from src.reports.vibration import write_vibration
@@ -51,6 +53,9 @@ def main(argv: list[str] | None = None) -> None:
     for path in write_tables(df, incomplete, args.out):
         print(f"wrote {path}")
         print(path.read_text())
+    paper = write_paper_comparison(df, args.out)
+    if paper is not None:
+        print(f"wrote {paper}")
     for path in write_vibration(df, args.out, args.vibration_active, args.psd_bands):
         print(f"wrote {path}")
     for path in write_studies(df, incomplete, args.out):

@@ -61,6 +61,7 @@ def write_index(root: Path) -> Path:
     tables = sorted(root.glob("*/table*.md"))
     groups = {
         "Tables (the paper's)": tables,
+        "Beside the paper's numbers": sorted(root.glob("paper.md")),
         "Vibration-pattern errors": sorted(root.glob("*/vibration*.md")),
         "Stability under stress cases (`python -m src.stability`)": sorted(root.glob("*/stability*.md")),
         "Error against run time (`python -m src.cost`)": sorted(root.glob("*/cost*.md")),

@@ -230,7 +230,7 @@ def write_tables(df: pd.DataFrame, incomplete: list[str], out: Path) -> list[Pat
         note = [
             f"# {first['table'].replace('table', 'Table ')}: {first['title']} ({scale} scale)",
             "",
-            f"RMSE of displacements (Eq. 13, x {_unit(first['unit'])} m); numbers in brackets are the relative "
+            f"RMSE of displacements (Eq. 13, x {unit_text(first['unit'])} m); numbers in brackets are the relative "
             "decrease of RMSE from Piers to the baseline. Run times: training wall time, rollout time per simulated "
             "step and trajectory (batched over the test set), and the reference solver's time per step for the "
             f"same test trajectories. {REFERENCE}: the integrator with a(n) = 0 on the same test windows, which "
@@ -241,7 +241,7 @@ def write_tables(df: pd.DataFrame, incomplete: list[str], out: Path) -> list[Pat
         for quantity, extra in runs[runs["quantity"] != DISPLACEMENT].groupby("quantity"):
             note += [
                 "",
-                f"RMSE of the predicted {quantity} (x {_unit(extra.iloc[0]['unit'])} {extra.iloc[0]['si']}), "
+                f"RMSE of the predicted {quantity} (x {unit_text(extra.iloc[0]['unit'])} {extra.iloc[0]['si']}), "
                 "same runs and horizons:",
                 "",
                 _write_quantity(extra, base.with_name(f"{stem}_{quantity}"), with_times=False).to_markdown(),
@@ -271,5 +271,5 @@ def _write_quantity(runs: pd.DataFrame, base: Path, with_times: bool) -> pd.Data
     return table
 
 
-def _unit(value: float) -> str:
+def unit_text(value: float) -> str:
     return f"{value:.0e}".replace("e-0", "e-").replace("e+0", "e")
