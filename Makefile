@@ -14,18 +14,19 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 # Table 2 at the default scale as committed in results/elastic_beam/table2.md (all four
-# models, three seeds; data generated on demand), then the report, which says where it wrote.
+# models, three seeds, two jobs at a time on one thread each; data generated on demand), then
+# the report, which says where it wrote.
 run: $(STAMP)
-	$(PY) -m src.run sweeps=seeds experiment=table2
+	$(PY) -m src.run sweeps=seeds experiment=table2 launcher=joblib
 	$(PY) -m src.report
 
 # Everything in results/ at the default scale: Tables 2, 3, 5 and 6 and the studies (three
 # seeds each), the stability and error-against-run-time reports, then the tables, figures
 # and index (about 6 hours on 2 cores).
 results: $(STAMP)
-	for e in table2 table3 table5 table6; do $(PY) -m src.run sweeps=seeds experiment=$$e || exit 1; done
+	for e in table2 table3 table5 table6; do $(PY) -m src.run sweeps=seeds experiment=$$e launcher=joblib || exit 1; done
 	for s in window_length message_passing global_attributes sine_generalization training_budget; do \
-		$(PY) -m src.run sweeps=$$s || exit 1; done
+		$(PY) -m src.run sweeps=$$s launcher=joblib || exit 1; done
 	for d in elastic_beam elastoplastic_beam plate cloth; do \
 		$(PY) -m src.stability data=$$d && $(PY) -m src.cost data=$$d || exit 1; done
 	$(PY) -m src.report

@@ -23,6 +23,7 @@ settings:
   all:
     loads_through_mass: false
   beam:
+    loads_through_mass: true             # as Baseline I's: the same floor for the same task
     features:
       node: [displacement, boundary, velocity, prev_velocity, prev_acceleration]
       force: [external_force]
@@ -41,3 +42,4 @@ settings:
       edge: [mesh_edge, world_edge]
       globals: []
   flag_simple: *cloth
+  beam@paper: {loads_through_mass: false}

@@ -42,13 +42,15 @@ settings:
     window: 50                           # 1000 in the paper (beam@paper): a 2-core budget
     batch_size: 32
     message_passing: 1                   # a wave crosses an element in ~10 steps: one hop per step keeps up
-    noise_std: 0.0
-    features:                            # Eq. 5-6 and u = (g, dt), Eq. 4; Eq. 5's d(n-1), d(n) as
-      node: [velocity, displacement, boundary]   # (d(n) - d(n-1)) / dt, d(n): the velocity at its own scale
+    noise_std: 0.03                      # none in the paper: at our budget the only cure for diverging rollouts
+    loads_through_mass: true             # the network learns what M^-1 F(n) does not explain
+    features:                            # Eq. 5-6 and u = (g, dt), Eq. 4, with Baseline I's node inputs:
+      node: [displacement, boundary, velocity, prev_velocity, prev_acceleration]   # the velocity at its own scale
       force: [external_force]
       edge: [prev_chord, chord]          # (cos, sin, dl) at n-1 and n
       globals: [gravity, dt]
-  beam@paper: {window: 1000, batch_size: 1, hidden_size: 6, features: {node: [prev_displacement, displacement, boundary]}}
+  beam@paper: {window: 1000, batch_size: 1, hidden_size: 6, noise_std: 0.0, loads_through_mass: false,
+               features: {node: [prev_displacement, displacement, boundary]}}
   beam@tiny: {window: 10, batch_size: 4}
   plate:                                 # Table A2: 20-step windows
     window: 20
