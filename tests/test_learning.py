@@ -1,0 +1,152 @@
+"""What a model needs to learn reaches it: every input feature moves the loss, the
+velocity survives the inputs' standardisation, and a model can fit one trajectory well
+enough to roll it out far better than the zero-acceleration predictor."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import pytest
+import torch
+
+from src.data.datamodule import TrajectoryDataModule, WindowDataset
+from src.graphs import graph_module
+from src.kinematics import velocity
+from src.metrics import rmse
+from src.models.graph_inputs import StepInputs
+from src.rollout import rollout
+from src.run import build_module
+from tests.conftest import compose_config
+
+GROUPS = ("node", "force", "edge", "globals")
+SCENES = ["elastic_beam", "plate", "cloth"]
+MODELS = ["piers", "baseline1"]
+# Fitting one trajectory: Adam steps and learning rate, and a network half as wide as the
+# default so that it takes seconds (10 x zero acceleration is met with ~4 x to spare).
+OVERFIT_STEPS, OVERFIT_LR, OVERFIT_WIDTH = 1000, 3e-3, 64
+
+
+@pytest.fixture(scope="module")
+def data_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("data")
+
+
+def tiny_module(data_dir, scene: str, model: str, *overrides: str):
+    """A tiny scene's data module, its training windows and an untrained module (seeded)."""
+    cfg = compose_config("run", ["scale=tiny", f"data={scene}", f"model={model}", f"paths.data_dir={data_dir}",
+                                 "paths.output_dir=/unused", *overrides])
+    window = int(cfg.model.window)
+    dm = TrajectoryDataModule(cfg.data, cfg.paths.data_dir, window, 1, 4, ["test"])
+    dm.prepare_data()
+    dm.setup()
+    torch.manual_seed(0)
+    module = build_module(cfg, dm)
+    module.attach(dm.graph, dm.statistics)
+    return dm, module, WindowDataset(dm.trajectories("train"), window, 5)
+
+
+def channel_names(module, group: str) -> list[str]:
+    spec = graph_module(module.hparams.scene)
+    table = {"edge": spec.EDGE_FEATURES, "globals": spec.GLOBAL_FEATURES}.get(group, spec.NODE_FEATURES)
+    return [f"{name}[{k}]" for name in module.features[group] for k in range(table[name])]
+
+
+@pytest.mark.parametrize("scene", SCENES)
+@pytest.mark.parametrize("model", MODELS)
+def test_every_input_feature_reaches_the_loss(data_dir, scene, model):
+    dm, module, windows = tiny_module(data_dir, scene, model)
+    batch = next(iter(torch.utils.data.DataLoader(windows, batch_size=4)))
+    d = batch["displacement"]
+    inputs, targets = module._window(batch, d, d[:, 3:])
+    leaves = {group: getattr(inputs, group).detach().clone().requires_grad_() for group in GROUPS}
+    x = StepInputs(leaves["node"], leaves["force"], leaves["edge"], leaves["globals"], inputs.edges)
+    out, _ = module.unroll(x, module.initial_hidden(batch.get("internal_force_start"), d.shape[0]))
+    ((out[..., :3] - targets["acceleration"]) ** 2)[..., ~dm.graph.fixed].mean().backward()
+    for group, leaf in leaves.items():
+        if not leaf.shape[-1]:  # a group the model does not use on this scene
+            continue
+        per_channel = leaf.grad.abs().reshape(-1, leaf.shape[-1]).sum(0)
+        dead = [name for name, g in zip(channel_names(module, group), per_channel) if g == 0]
+        assert not dead, f"{model} on {scene}: no gradient reaches the {group} inputs {dead}"
+
+
+@pytest.mark.parametrize("scene", SCENES)
+@pytest.mark.parametrize("model", MODELS)
+def test_the_velocity_survives_the_inputs_standardisation(data_dir, scene, model):
+    """The node velocity (d(n) - d(n-1)) / dt, which the dynamics need, is a linear function
+    of the standardised float32 inputs a model sees, to 1e-3 of its size on every test
+    trajectory, however small its motion: whether the inputs hold it directly or as a
+    difference of displacements (or a velocity and an acceleration one step back)."""
+    dm, module, _ = tiny_module(data_dir, scene, model)
+    test = dm.trajectories("test")
+    d = test.displacement
+    history = torch.stack([d[:, :-2], d[:, 1:-1], d[:, 2:]], dim=2)
+    loads = None if test.external_force is None else test.external_force[:, 2:]
+    x = module.step_inputs(history, loads).node.double()  # what the network receives
+    truth = velocity(history[:, :, 1], history[:, :, 2], dm.graph.dt)
+    free = ~dm.graph.fixed
+    for k in range(truth.shape[-1]):
+        rows, y = x[:, :, free[:, k]], truth[..., k][:, :, free[:, k]]
+        design = torch.cat([rows.reshape(-1, rows.shape[-1]), torch.ones(rows[..., :1].numel(), 1, dtype=x.dtype)], 1)
+        weights = torch.linalg.lstsq(design, y.reshape(-1, 1), driver="gelsd").solution  # SVD: nearly collinear columns
+        residual = (design @ weights).reshape(y.shape) - y
+        relative = residual.pow(2).mean((1, 2)).sqrt() / y.pow(2).mean((1, 2)).sqrt().clamp_min(1e-300)
+        assert relative.max() < 1e-3, f"{model} on {scene}, velocity channel {k}: {relative.tolist()}"
+
+
+def optimiser(module, steps: int):
+    """The module's own Adam and learning-rate schedule (``configure_optimizers``) for a
+    run of ``steps`` steps, outside a Trainer."""
+    module._trainer = SimpleNamespace(max_steps=steps)
+    chosen = module.configure_optimizers()
+    return chosen["optimizer"], chosen["lr_scheduler"]["scheduler"]
+
+
+def test_the_learning_rate_is_held_then_decays_exponentially_to_its_end(data_dir):
+    _, module, _ = tiny_module(data_dir, "elastic_beam", "baseline1", "train.lr_start=1e-3", "train.lr_end=1e-5",
+                               "train.lr_hold=0.6")
+    opt, schedule = optimiser(module, 100)
+    rates = []
+    for _ in range(100):
+        rates.append(opt.param_groups[0]["lr"])
+        opt.step()
+        schedule.step()
+    assert rates[0] == rates[60] == pytest.approx(1e-3)
+    assert rates[80] == pytest.approx(1e-4)  # halfway through the decay: the geometric mean
+    assert opt.param_groups[0]["lr"] == pytest.approx(1e-5)
+
+
+def overfit(module, windows, steps: int) -> tuple[float, float]:
+    """The module's optimiser on every window of one trajectory at once (no noise: the
+    fit, not the robustness, is tested); the training loss before and after."""
+    batch = next(iter(torch.utils.data.DataLoader(windows, batch_size=len(windows))))
+    opt, decay = optimiser(module, steps)
+    clean = [module.window_loss(batch, train=False)["loss"].item()]
+    for _ in range(steps):
+        loss = module.window_loss(batch, train=False)["loss"]
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        decay.step()
+    clean.append(module.window_loss(batch, train=False)["loss"].item())
+    return clean[0], clean[-1]
+
+
+def test_a_model_fits_one_trajectory_and_rolls_it_out_far_better_than_zero_acceleration(data_dir):
+    """Baseline I fitted to the training trajectory that moves most drives its loss down
+    100-fold, and its rollout over the scale's longest evaluation horizon is 10 x closer to
+    the recorded one than zero acceleration's."""
+    width = [f"model.net.{key}={OVERFIT_WIDTH}" for key in ("latent", "width")]
+    dm, module, _ = tiny_module(data_dir, "elastic_beam", "baseline1", f"train.lr_start={OVERFIT_LR}", *width)
+    train = dm.trajectories("train")
+    k = int(train.displacement.flatten(1).std(1).argmax())
+    one = train.map(lambda x: x[k : k + 1])
+    first, last = overfit(module, WindowDataset(one, 1, 1), steps=OVERFIT_STEPS)
+    assert last < first / 100, (first, last)
+    module.eval()
+    horizon = max(compose_config("run", ["scale=tiny", "data=elastic_beam"]).eval.horizons)
+    pred, _ = rollout(module, one, start=2, steps=horizon)
+    d = one.displacement
+    truth = d[:, 3 : horizon + 3]
+    zero = d[:, 2:3] + torch.arange(1, horizon + 1, dtype=d.dtype)[None, :, None, None] * (d[:, 2:3] - d[:, 1:2])
+    assert rmse(pred, truth) < rmse(zero, truth) / 10, (rmse(pred, truth), rmse(zero, truth))
