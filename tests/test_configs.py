@@ -96,6 +96,18 @@ def test_paper_scale_carries_the_paper_hyperparameters():
     assert plastic.train.max_steps == 350000
     baseline = compose_config("run", ["scale=paper", "model=baseline1", "paths.output_dir=/x"])
     assert baseline.model.net.message_passing == 10 and baseline.model.window == 1
+    # The default scale's departures from the paper (docs/learning_study.md) stay out of it.
+    assert cfg.train.lr_hold == 0 and cfg.model.net.hidden_size == 6 and cfg.model.noise.std == 0
+    assert list(cfg.model.features.node) == ["prev_displacement", "displacement", "boundary"]
+    assert baseline.model.net.layer_norm and baseline.model.noise.std == 0.1
+    assert not cfg.model.loads_through_mass and not baseline.model.loads_through_mass
+
+
+@pytest.mark.parametrize("scene", SCENES)
+def test_a_default_run_validates_at_least_twenty_times(scene):
+    """Learning curves with enough points to read, and a fine choice of the best checkpoint."""
+    cfg = compose_config("run", [f"data={scene}", "paths.output_dir=/x"])
+    assert cfg.train.max_steps // cfg.train.val_every >= 20
 
 
 GROUPS = ("trainer", "launcher", "logger")
@@ -150,6 +162,7 @@ def test_make_run_regenerates_the_committed_table_with_its_seeds():
     command = committed.split("- command: `")[1].split("`")[0]  # python -m src.run sweeps=seeds experiment=table2 ...
     recipe = (ROOT / "Makefile").read_text().split("\nrun:")[1].split("\n\n")[0]
     made = next(line.strip() for line in recipe.splitlines() if "src.run" in line)
-    assert made.replace("$(PY)", "python") + " scale=default" == command
+    # The launcher runs the same jobs in parallel; a run's results do not depend on it.
+    assert made.replace("$(PY)", "python").replace(" launcher=joblib", "") + " scale=default" == command
     seeds = compose_config("run", ["sweeps=seeds", "experiment=table2"], return_hydra_config=True).hydra.sweeper.params
     assert seeds.seed == "0,1,2" and "| Piers" in committed and "seeds" in committed
