@@ -12,6 +12,7 @@ from src.data.store import load_split
 from src.errors import ConfigError
 from src.physics.shell import rectangle_mesh
 from src.physics.transfer import interpolation_matrix, parametric_coordinates
+from src.reports.cost import front_lines
 from src.scenes import scene_module
 from tests.conftest import compose_config
 
@@ -103,3 +104,18 @@ def test_a_variant_replays_until_its_timing_budget_is_spent_and_the_fastest_repl
     row = solver_row("data", variant_data(cfg.data, cfg.variants["data"], "data"), "test", forcing, points, 5.0)
     assert len(replays) == 3 * -(-len(forcing) // int(cfg.data.solver.batch))  # three replays of every batch
     assert row["seconds_per_step"] == 1.0 / (forcing.shape[0] * forcing.shape[1])
+
+
+def test_a_model_is_placed_against_the_solver_variants_that_beat_it_on_both_error_and_cost():
+    def solver(name, cost, errors):
+        return {"method": f"Solver: {name}", "seconds_per_step": cost, "rollout_rmse": errors}
+
+    def model(seed, cost, errors):
+        return {"method": "M", "model": "M", "train_seconds": 1.0, "seconds_per_step": cost, "rollout_rmse": errors}
+
+    rows = [solver("fine", 1e-3, {"10": 0.0, "20": 0.0}), solver("coarse", 1e-5, {"10": 1.0, "20": 5.0}),
+            model(0, 1e-4, {"10": 2.0, "20": 3.0}), model(1, 1e-4, {"10": 2.0})]  # seed 1 diverged by 20
+    (line,) = front_lines(rows, [10, 20])
+    assert line == "- M (0.0001 s per trajectory-step): 10: dominated by coarse; 20: dominated by coarse"
+    rows[-1]["rollout_rmse"]["20"] = 3.0  # both seeds finite and better than the coarse solver at 20
+    assert front_lines(rows, [10, 20])[0].endswith("10: dominated by coarse; 20: on the front")

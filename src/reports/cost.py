@@ -51,6 +51,28 @@ def cost_csv(rows: list[dict[str, Any]], horizons: list[int]) -> pd.DataFrame:
     )
 
 
+def front_lines(rows: list[dict[str, Any]], horizons: list[int]) -> list[str]:
+    """Where each learned model (mean over its seeds) stands against the solver variants at
+    each horizon: the variants both no slower per step and no less accurate ("dominated by"),
+    or on the front where there is none; a model with a diverged seed is dominated by every
+    variant that stays finite."""
+    solvers = [r for r in rows if r.get("train_seconds") is None and r.get("seconds_per_step")]
+    lines = []
+    for model in dict.fromkeys(r["model"] for r in rows if "model" in r):
+        seeds = [r for r in rows if r.get("model") == model]
+        cost = float(np.mean([r["seconds_per_step"] for r in seeds]))
+        verdicts = []
+        for h in horizons:
+            errors = [r["rollout_rmse"].get(str(h)) for r in seeds]
+            error = None if None in errors else float(np.mean(errors))
+            better = [s["method"].removeprefix("Solver: ") for s in solvers
+                      if s["rollout_rmse"].get(str(h)) is not None and s["seconds_per_step"] <= cost
+                      and (error is None or s["rollout_rmse"][str(h)] <= error)]
+            verdicts.append(f"{h}: " + (f"dominated by {', '.join(better)}" if better else "on the front"))
+        lines.append(f"- {model} ({cost:.3g} s per trajectory-step): " + "; ".join(verdicts))
+    return lines
+
+
 def cost_figure(rows: list[dict[str, Any]], horizons: list[int], panels: int, unit: float, si: str, path: Path) -> Path:
     """Rollout RMSE against seconds per trajectory and step, one panel per horizon;
     solver variants as circles, learned models as squares, a model's seeds in one colour
@@ -112,6 +134,11 @@ def write_cost_report(
         "generation, model rollouts batched over the test trajectories, both on the machine below.",
         "",
         cost_table(rows, horizons, unit).to_markdown(),
+        "",
+        "Against the solver's error-against-cost front, per horizon (a model is dominated by the solver variants "
+        "that are no slower per step and no less accurate; a diverged seed counts as the least accurate):",
+        "",
+        *front_lines(rows, horizons),
         "",
         *(f"- {r['method']} failed: {r['note']}" for r in rows if r.get("note")),
         *provenance_notes(command, models),
