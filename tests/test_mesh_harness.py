@@ -4,6 +4,7 @@ and reported, and predictions do not depend on how the nodes are numbered."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -11,6 +12,7 @@ import pytest
 import torch
 
 from src.data.datamodule import TrajectoryDataModule, WindowDataset
+from src.errors import ConfigError
 from src.graphs.mesh import MeshGraph
 from src.reports.tables import collect, write_tables
 from src.run import build_module, train_and_evaluate
@@ -255,3 +257,23 @@ def test_training_in_window_groups_hands_every_gradient_to_ddp(mesh_runs, monkey
         assert (ours is None) == (reference is None)
         if ours is not None:
             torch.testing.assert_close(ours, reference, rtol=1e-4, atol=1e-7)
+
+
+def test_the_cloths_wind_is_its_prescribed_input_and_never_taken_for_a_force(mesh_runs):
+    """The free-stream wind, the same at every node, is what the loads are on the cloth (a
+    model reads it as `wind`); M^-1 times it is no acceleration, so the loads cannot go
+    through the mass there."""
+    data = mesh_runs[1]["cloth", "Piers"][0].paths.data_dir
+    cfg = compose_config("run", ["scale=tiny", "data=cloth", "model=baseline1", f"paths.data_dir={data}",
+                                 "paths.output_dir=/unused", "model.features.force=[wind]"])
+    dm = TrajectoryDataModule(cfg.data, cfg.paths.data_dir, 1, 1, 4, ["test"])
+    dm.setup()
+    test = dm.trajectories("test")
+    with h5py.File(next(Path(data).glob("cloth/test-*.h5"))) as f:
+        wind = torch.from_numpy(f["wind"][:].astype(np.float64))
+    assert dm.graph.loads == "wind" and not dm.graph.loads_are_forces
+    assert torch.equal(test.external_force, wind[:, :, None].expand_as(test.external_force))
+    ltm = compose_config("run", ["scale=tiny", "data=cloth", "model=baseline1", f"paths.data_dir={data}",
+                                 "paths.output_dir=/unused", "model.loads_through_mass=true"])
+    with pytest.raises(ConfigError, match="needs a scene with loads and recorded masses"):
+        build_module(ltm, dm).attach(dm.graph, dm.statistics)

@@ -34,7 +34,7 @@ class Trajectories:
     or absent: loads (cloth), element forces (meshes), extra node targets (beams)."""
 
     displacement: torch.Tensor  # (R, T, N, D)
-    external_force: torch.Tensor | None  # (R, T, N, D)
+    external_force: torch.Tensor | None  # (R, T, N, D): the loads, or the cloth's wind at every node
     internal_force: torch.Tensor | None  # (R, T, E, k), where the scene has edge forces
     targets: dict[str, torch.Tensor] = field(default_factory=dict)  # name -> (R, T, N, k), e.g. stress
 
@@ -49,7 +49,11 @@ class Trajectories:
             value = tensor(name)
             if value is not None:
                 extra[name] = value if value.dim() == 4 else value[..., None]
-        return cls(tensor("displacement"), tensor("external_force"), tensor("internal_force"), extra)
+        loads, wind = tensor("external_force"), tensor("wind")
+        if loads is None and wind is not None:  # the cloth's free stream (R, T, 3), prescribed as the
+            # plate's loads are: the same vector at every node (MeshGraph.loads = "wind")
+            loads = wind[:, :, None].expand(-1, -1, data["mesh_pos"].shape[0], -1).contiguous()
+        return cls(tensor("displacement"), loads, tensor("internal_force"), extra)
 
     @property
     def steps(self) -> int:

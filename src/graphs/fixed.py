@@ -19,6 +19,12 @@ class FixedGraph:
     dt: float
     gravity: float
     mass: torch.Tensor | None  # (N, D) lumped mass per degree of freedom, where the data record it
+    loads: str = "external_force"  # what the prescribed per-node input is: nodal forces, or the wind
+
+    @property
+    def loads_are_forces(self) -> bool:
+        """Whether M^-1 times the loads is an acceleration (``load_acceleration``)."""
+        return self.loads == "external_force" and self.mass is not None
 
     def load_acceleration(self, force: torch.Tensor) -> torch.Tensor:
         """What the loads alone accelerate, M^-1 F(n), ``(..., N, D)``: with a lumped mass

@@ -14,10 +14,13 @@ import torch
 
 from src.graphs.fixed import FixedGraph
 from src.graphs.history import KINEMATIC_FEATURES, kinematic_features
+from src.kinematics import velocity
 
 NODE_TYPES = 9  # size of MeshGraphNets' node-type one-hot
-NODE_FEATURES = {**KINEMATIC_FEATURES, "node_type": NODE_TYPES, "external_force": 3}
-EDGE_FEATURES = {"mesh_edge": 3, "world_edge": 4, "prev_world_edge": 4}  # (u, |u|); (x, |x|) at n, n-1
+NODE_FEATURES = {**KINEMATIC_FEATURES, "node_type": NODE_TYPES, "external_force": 3, "wind": 3}  # loads: either
+EDGE_FEATURES = {  # (u, |u|); (x, |x|) at n, n-1; d_j - d_i at n and its rate
+    "mesh_edge": 3, "world_edge": 4, "prev_world_edge": 4, "edge_displacement": 3, "edge_velocity": 3,
+}
 GLOBAL_FEATURES = {"gravity": 1, "dt": 1}
 HIDDEN_SIZE = 3  # (u_ij, |u_ij|)
 OUTPUT_SIZE = 3  # node accelerations (x, y, z)
@@ -36,7 +39,8 @@ class MeshGraph(FixedGraph):
     history = 3
     edge_forces = False  # forces act inside triangles, not along edges: no force loss
 
-    def __init__(self, reference, mesh_pos, cells, node_type, boundary, dt: float, gravity: float, mass=None) -> None:
+    def __init__(self, reference, mesh_pos, cells, node_type, boundary, dt: float, gravity: float, mass=None,
+                 loads: str = "external_force") -> None:
         edges = torch.as_tensor(mesh_edges(np.asarray(cells)), dtype=torch.long)
         self.senders = torch.cat([edges[:, 0], edges[:, 1]])
         self.receivers = torch.cat([edges[:, 1], edges[:, 0]])
@@ -48,6 +52,7 @@ class MeshGraph(FixedGraph):
         self.dt = float(dt)
         self.gravity = float(gravity)
         self.mass = None if mass is None else torch.as_tensor(mass, dtype=torch.float64)  # (N, 3) lumped
+        self.loads = loads  # nodal forces (plate), or the free-stream wind at every node (cloth)
 
     def node_features(
         self, history: torch.Tensor, force: torch.Tensor | None, names: Collection[str] | None = None
@@ -55,7 +60,7 @@ class MeshGraph(FixedGraph):
         make = kinematic_features(history, self.dt)
         make["node_type"] = lambda: self.node_type.to(history.dtype).expand(*history.shape[:-3], *self.node_type.shape)
         if force is not None:
-            make["external_force"] = lambda: force
+            make[self.loads] = lambda: force
         return self.selected(names, make)
 
     def edge_features(self, history: torch.Tensor, names: Collection[str] | None = None) -> dict[str, torch.Tensor]:
@@ -64,11 +69,19 @@ class MeshGraph(FixedGraph):
             "mesh_edge": lambda: self.mesh_edge.to(history.dtype).expand(*lead, *self.mesh_edge.shape),
             "world_edge": lambda: self._world(history[..., 2, :, :]),
             "prev_world_edge": lambda: self._world(history[..., 1, :, :]),
+            # An edge's deformation on its own scale: in world_edge it is a part in 1e3-1e5
+            # of the rest vector, below what standardisation and float32 leave readable.
+            "edge_displacement": lambda: self._relative(history[..., 2, :, :]),
+            "edge_velocity": lambda: velocity(self._relative(history[..., 1, :, :]),
+                                              self._relative(history[..., 2, :, :]), self.dt),
         })
 
     def physical_hidden(self, internal_force: torch.Tensor | None, batch_shape: torch.Size | None = None):
         """The mesh-space edge features, the same for every window (Tables A2-A3)."""
         return self.mesh_edge.expand(*(batch_shape or ()), *self.mesh_edge.shape)
+
+    def _relative(self, displacement: torch.Tensor) -> torch.Tensor:
+        return displacement.index_select(-2, self.receivers) - displacement.index_select(-2, self.senders)
 
     def _world(self, displacement: torch.Tensor) -> torch.Tensor:
         pos = self.reference.to(displacement.dtype) + displacement
@@ -88,4 +101,5 @@ def from_split(data) -> MeshGraph:
     return MeshGraph(
         data["reference_position"], data["mesh_pos"], data["cells"], data["node_type"], data["boundary"],
         data.attrs["dt"], float(gravity), data.arrays.get("mass"),
+        "wind" if "wind" in data.arrays else "external_force",
     )

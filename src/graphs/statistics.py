@@ -30,7 +30,7 @@ def feature_statistics(graph, trajectories) -> Statistics:
             moments[name].add(x)
         accel = acceleration(d[1 : steps - 2], d[2 : steps - 1], d[3:steps], graph.dt)
         moments["acceleration"].add(accel, free)
-        if force is not None and graph.mass is not None:  # what is left to learn when the loads go through M^-1
+        if force is not None and graph.loads_are_forces:  # what is left to learn when the loads go through M^-1
             moments["acceleration_less_loads"].add(accel - graph.load_acceleration(force), free)
         forces = None if trajectories.internal_force is None else trajectories.internal_force[i]
         moments["hidden"].add(graph.physical_hidden(forces, torch.Size([1])))
