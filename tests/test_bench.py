@@ -203,3 +203,35 @@ def test_time_to_quality_is_the_first_validation_at_or_below_the_fraction():
                                                                              (200, 0.19))]
     assert first_reached(curve, 0.5).step == 100 and first_reached(curve, 0.2).step == 200
     assert first_reached(curve, 0.1) is None
+
+
+def test_the_summary_says_whether_ours_is_at_least_as_fast_as_the_fastest_peer(tmp_path):
+    from src.reports.bench import write_bench_summary
+
+    bench_dir = tmp_path / "bench"
+    bench_dir.mkdir()
+    key = {"scene": "elastic_beam", "scale": "default", "model": "piers", "device": "cpu", "unit": "per iteration",
+           "spread": 0.0, "peak_mb": 1.0, "date": "today"}
+    rows = [{**key, "task": task, "implementation": name, "seconds": ratio, "ratio_to_ours": ratio}
+            for task, peers in (("train", (1.4, 0.8)), ("rollout", (1.2, 3.0)))
+            for name, ratio in zip(("ours", "plain", "pyg"), (1.0, *peers))]
+    pd.DataFrame(rows).to_csv(bench_dir / "peers.csv", index=False)
+    summary = write_bench_summary(bench_dir).read_text()
+    ours = [line for line in summary.splitlines() if "| ours" in line]
+    assert "misses 1 x" in ours[0] and "meets 1 x" in ours[1]  # train: pyg is faster; rollout: neither is
+
+
+def test_the_summary_shows_the_time_each_model_took_to_reach_each_quality(tmp_path):
+    from src.reports.bench import write_bench_summary
+
+    bench_dir = tmp_path / "bench"
+    bench_dir.mkdir()
+    pd.DataFrame([{"scene": "elastic_beam", "scale": "default", "model": "baseline1", "implementation": "ours",
+                   "device": "cpu", "train_seconds": 300.0, "seconds_to_0.5": 41.5, "steps_to_0.5": 150,
+                   "seconds_to_0.2": None, "steps_to_0.2": None, "final_ratio": 0.21,
+                   "test_one_step_vs_zero": 0.2, "date": "today"}]).to_csv(bench_dir / "quality.csv", index=False)
+    summary = write_bench_summary(bench_dir).read_text()
+    header = next(line for line in summary.splitlines() if line.startswith("| scene") and "seconds_to_0.5" in line)
+    row = next(line for line in summary.splitlines() if line.startswith("| elastic_beam"))
+    cells = dict(zip([c.strip() for c in header.split("|")], [c.strip() for c in row.split("|")]))
+    assert (cells["seconds_to_0.5"], cells["seconds_to_0.2"], cells["steps_to_0.5"]) == ("41.5", "not reached", "150")

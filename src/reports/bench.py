@@ -108,6 +108,30 @@ def write_bench_summary(bench_dir: Path) -> Path:
             f"includes the substeps its stable limit demands); a model meets the target when its rollout and its "
             f"training exponent are both within {SLACK} of it. "
             "Per-size rows: scaling.csv; plots: scaling_<scene>.png (scaling_<scene>_<GPU>.png on a GPU)."])
+    if "peers" in read:
+        p = read["peers"]
+        slowest = p[p.implementation != "ours"].groupby(["scene", "model", "task", "device"]).ratio_to_ours.min()
+        goal = float(targets.peer_ratio.any)
+        p = p.assign(target=[
+            f"{_meets(slowest[(sc, m, t, d)] >= goal)} {goal:g} x" if i == "ours" and (sc, m, t, d) in slowest else ""
+            for sc, m, t, d, i in zip(p.scene, p.model, p.task, p.device, p.implementation)
+        ])
+        cols = ["scene", "scale", "model", "task", "implementation", "seconds", "spread", "unit", "peak_mb",
+                "ratio_to_ours", "target", "date"]
+        lines += _section("Against the same networks elsewhere (`peers`)", p, cols, [
+            "The same weights in plain eager PyTorch and in PyTorch Geometric (src/peers/), timed in turns with "
+            "ours; ratio_to_ours: a peer's time over ours (above 1: ours is faster); target: the fastest peer's "
+            "ratio, at least the target."])
+    if "quality" in read:
+        q = read["quality"]
+        reached = [c for c in q.columns if c.startswith(("seconds_to_", "steps_to_"))]
+        q[reached] = q[reached].astype(object).where(q[reached].notna(), "not reached")
+        cols = ["scene", "scale", "model", "implementation", "train_seconds", *reached,
+                "final_ratio", "test_one_step_vs_zero", "date"]
+        lines += _section("Time to quality (`quality`)", q, cols, [
+            "Wall time from the start of a run until its validation one-step RMSE first reaches each fraction of "
+            "zero acceleration's, our network and its plain-PyTorch peer trained by "
+            "the same recipe; final_ratio: the last validation's, test_one_step_vs_zero: the test split's."])
     if "generate" in read:
         g = read["generate"]
         limits = {k: float(v) for k, v in targets.generate_seconds.items()}
