@@ -166,8 +166,10 @@ def test_checkpoint_reloads_and_gives_the_same_predictions(finished_runs):
     with h5py.File(out / "rollouts.h5") as f:
         saved = torch.from_numpy(f["prediction"][()])
     assert torch.equal(rollout(module, windows, 2, max(cfg.eval.horizons))[0], saved)
-    # The standardisation statistics travel inside the checkpoint.
-    assert torch.equal(module.norm["acceleration"].mean, dm.statistics["acceleration"][0])
+    # The standardisation statistics travel inside the checkpoint (those of what the network
+    # learns: the accelerations less the loads' own where they go through the mass).
+    target = "acceleration_less_loads" if module.hparams.loads_through_mass else "acceleration"
+    assert torch.equal(module.norm["acceleration"].mean, dm.statistics[target][0])
 
 
 class Oracle(torch.nn.Module):
