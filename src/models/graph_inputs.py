@@ -25,6 +25,16 @@ def select_step(x: StepInputs, step: int) -> StepInputs:
     return StepInputs(x.node[:, step], x.force[:, step], x.edge[:, step], x.globals[:, step], x.edges)
 
 
+def step_by_step(step, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """``step(inputs, hidden) -> (outputs, hidden)`` over inputs with a time axis
+    ``(B, W, ...)``, one step after another: the outputs ``(B, W, ...)`` and the last hidden."""
+    outputs = []
+    for k in range(x.node.shape[1]):
+        out, hidden = step(select_step(x, k), hidden)
+        outputs.append(out)
+    return torch.stack(outputs, 1), hidden
+
+
 def flatten_time(x: StepInputs) -> StepInputs:
     """``(B, W, ...)`` -> ``(B * W, ...)``, for networks without memory."""
     return StepInputs(

@@ -21,7 +21,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from src.models.graph_inputs import StepInputs, select_step
+from src.models.graph_inputs import StepInputs, step_by_step
 from src.models.gru import EdgeGRU
 from src.models.incidence import split_by_ends
 from src.models.mlp import mlp
@@ -79,11 +79,7 @@ class Piers(nn.Module):
     def unroll(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Teacher-forced pass over inputs with a time axis ``(B, W, ...)``."""
         if self.message_passing != 1:
-            steps = []
-            for k in range(x.node.shape[1]):
-                accel, hidden = self.step(select_step(x, k), hidden)
-                steps.append(accel)
-            return torch.stack(steps, 1), hidden
+            return step_by_step(self.step, x, hidden)
         z = self.encode(x.node)
         sequence = self._edge_sequence(x, z, hidden)  # (B, W, E, hidden)
         z = self._node_update(x, z, x.edges.aggregate(sequence))

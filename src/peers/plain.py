@@ -8,7 +8,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from src.models.graph_inputs import StepInputs, select_step
+from src.models.graph_inputs import StepInputs, step_by_step
 
 
 def mlp(inputs: int, width: int, layers: int, outputs: int, layer_norm: bool = False) -> nn.Sequential:
@@ -50,11 +50,7 @@ class PlainPiers(nn.Module):
         return self.decoder(z), hidden
 
     def unroll(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        outputs = []
-        for k in range(x.node.shape[1]):
-            out, hidden = self.step(select_step(x, k), hidden)
-            outputs.append(out)
-        return torch.stack(outputs, 1), hidden
+        return step_by_step(self.step, x, hidden)
 
 
 class PlainEncodeProcessDecode(nn.Module):
@@ -82,8 +78,4 @@ class PlainEncodeProcessDecode(nn.Module):
         return self.decoder(v), hidden
 
     def unroll(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        outputs = []
-        for k in range(x.node.shape[1]):
-            out, _ = self.step(select_step(x, k), hidden)
-            outputs.append(out)
-        return torch.stack(outputs, 1), hidden
+        return step_by_step(self.step, x, hidden)

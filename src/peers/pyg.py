@@ -10,7 +10,7 @@ import torch
 from torch import nn
 from torch_geometric.nn import MessagePassing
 
-from src.models.graph_inputs import StepInputs, select_step
+from src.models.graph_inputs import StepInputs, step_by_step
 from src.peers.plain import mlp
 
 
@@ -75,8 +75,7 @@ class PygEncodeProcessDecode(nn.Module):
         return self.decoder(v).reshape(b, n, -1), hidden
 
     def unroll(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        outputs = [self.step(select_step(x, k), hidden)[0] for k in range(x.node.shape[1])]
-        return torch.stack(outputs, 1), hidden
+        return step_by_step(self.step, x, hidden)
 
 
 class PygPiers(nn.Module):
@@ -104,8 +103,4 @@ class PygPiers(nn.Module):
         return self.decoder(z).reshape(b, n, -1), h.reshape(b, x.edges.n_edges, -1)
 
     def unroll(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        outputs = []
-        for k in range(x.node.shape[1]):
-            out, hidden = self.step(select_step(x, k), hidden)
-            outputs.append(out)
-        return torch.stack(outputs, 1), hidden
+        return step_by_step(self.step, x, hidden)
