@@ -31,9 +31,10 @@ results: $(STAMP)
 		$(PY) -m src.stability data=$$d && $(PY) -m src.cost data=$$d || exit 1; done
 	$(PY) -m src.report
 
-# One worker per core (pytest-xdist); a test file stays on one worker, so the fixtures a
-# file shares are built once.
+# The import contracts (pyproject.toml, [tool.importlinter]), then the tests: one worker per
+# core (pytest-xdist); a test file stays on one worker, so the fixtures a file shares are built once.
 test: $(STAMP)
+	$(VENV)/bin/lint-imports
 	$(PY) -m pytest -q -n auto --dist loadfile
 
 bench: $(STAMP)

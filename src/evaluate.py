@@ -14,7 +14,7 @@ from omegaconf import DictConfig
 
 from src.atomic import atomic_path
 from src.checks import positive, positive_integers
-from src.data.datamodule import Trajectories
+from src.data.trajectories import Trajectories
 from src.errors import ConfigError
 from src.metrics import divergence_step, rmse, rollout_rmse, zero_acceleration_one_step
 from src.rollout import one_step, rollout

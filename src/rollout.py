@@ -14,7 +14,7 @@ import functools
 
 import torch
 
-from src.data.datamodule import Trajectories
+from src.data.trajectories import Trajectories
 from src.kinematics import integrate
 from src.models.groups import graphs_per_block
 from src.progress import progress

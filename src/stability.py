@@ -27,8 +27,8 @@ from src import provenance
 from src.atomic import write_text
 from src.checks import positive_value
 from src.cli import command
-from src.data.datamodule import Trajectories
 from src.data.store import load_split
+from src.data.trajectories import Trajectories
 from src.errors import ConfigError, SolverError
 from src.evaluate import check_eval
 from src.graphs import graph_from_split, graph_module

@@ -10,7 +10,7 @@ import torch
 
 import src.bench
 from src.bench import untrained_model
-from src.data.datamodule import Trajectories
+from src.data.trajectories import Trajectories
 from src.rollout import on_module_device
 from tests.conftest import invoke
 
