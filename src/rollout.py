@@ -96,8 +96,9 @@ def rollout(module, data: Trajectories, start: int, steps: int) -> Prediction:
     out, extras = [], {name: [] for name in module.targets}
     for k in progress(range(steps), "rollout"):
         loads = _loads(data, start + k)
-        raw, hidden = module.net.step(module.step_inputs(d, loads), hidden)
-        accel, extra = module.split_outputs(raw, loads)
+        inputs, amplitude = module.step_inputs(d, loads)
+        raw, hidden = module.net.step(inputs, hidden)
+        accel, extra = module.split_outputs(raw, loads, amplitude)
         nxt = torch.where(g.fixed, data.displacement[:, start + k + 1], integrate(d[:, 1], d[:, 2], accel, g.dt))
         out.append(nxt)
         for name, value in extra.items():
@@ -124,8 +125,9 @@ def one_step(module, data: Trajectories, start: int = 2) -> Prediction:
         n = torch.arange(start + first, start + min(first + chunk, steps))
         history = torch.stack([d[:, n - 2], d[:, n - 1], d[:, n]], dim=2)
         loads = _loads(data, n)
-        raw, hidden = module.unroll(module.step_inputs(history, loads), hidden)
-        accel, extra = module.split_outputs(raw, loads)
+        inputs, amplitude = module.step_inputs(history, loads)
+        raw, hidden = module.unroll(inputs, hidden)
+        accel, extra = module.split_outputs(raw, loads, amplitude)
         preds.append(torch.where(g.fixed, d[:, n + 1], integrate(d[:, n - 1], d[:, n], accel, g.dt)))
         for name, value in extra.items():
             extras[name].append(value)

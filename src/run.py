@@ -166,6 +166,7 @@ def build_module(cfg: DictConfig, dm: TrajectoryDataModule, train_config: str = 
         nonfinite=str(cfg.train.nonfinite),
         targets=list(dm.targets),
         loads_through_mass=bool(m.loads_through_mass),
+        amplitude=OmegaConf.to_container(m.amplitude, resolve=True) if m.get("amplitude") else None,
     )
 
 

@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from src.data.datamodule import TrajectoryDataModule, WindowDataset
+from src.errors import ConfigError
 from src.graphs import graph_module
 from src.kinematics import velocity
 from src.metrics import rmse
@@ -82,7 +83,7 @@ def test_the_velocity_survives_the_inputs_standardisation(data_dir, scene, model
     d = test.displacement
     history = torch.stack([d[:, :-2], d[:, 1:-1], d[:, 2:]], dim=2)
     loads = None if test.external_force is None else test.external_force[:, 2:]
-    x = module.step_inputs(history, loads).node.double()  # what the network receives
+    x = module.step_inputs(history, loads)[0].node.double()  # what the network receives
     truth = velocity(history[:, :, 1], history[:, :, 2], dm.graph.dt)
     free = ~dm.graph.fixed
     for k in range(truth.shape[-1]):
@@ -150,3 +151,52 @@ def test_a_model_fits_one_trajectory_and_rolls_it_out_far_better_than_zero_accel
     truth = d[:, 3 : horizon + 3]
     zero = d[:, 2:3] + torch.arange(1, horizon + 1, dtype=d.dtype)[None, :, None, None] * (d[:, 2:3] - d[:, 1:2])
     assert rmse(pred, truth) < rmse(zero, truth) / 10, (rmse(pred, truth), rmse(zero, truth))
+
+
+AMPLITUDE = ["model.features.node=[displacement,velocity,prev_velocity,prev_acceleration,node_type]",
+             "model.features.edge=[mesh_edge,world_edge,edge_velocity]",
+             "model.amplitude.features=[velocity,prev_velocity,prev_acceleration,external_force,edge_velocity]",
+             "model.amplitude.floor=1e-6"]
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_amplitude_scaling_makes_the_prediction_scale_with_the_motion_and_the_loads(data_dir, model):
+    """With ``model.amplitude`` on, a state whose recent motion and loads are scaled by alpha
+    about the current displacement reaches the network as the same inputs, and the predicted
+    acceleration is alpha times the original (the linear part of the physics, exactly); the
+    loss then weighs a window by its shape, not its size."""
+    dm, module, _ = tiny_module(data_dir, "plate", model, *AMPLITUDE)
+    test = dm.trajectories("test")
+    d, loads = test.displacement[:, 4:7], test.external_force[:, 6]
+    current = d[:, 2:3]
+    accelerations = []
+    for alpha in (1.0, 1e-3):
+        inputs, amplitude = module.step_inputs(current + alpha * (d - current), alpha * loads)
+        raw, _ = module.net.step(inputs, module.initial_hidden(None, d.shape[0]))
+        accelerations.append(module.split_outputs(raw, alpha * loads, amplitude)[0])
+        assert amplitude.min() > module.amplitude_floor, "the floor, not the motion, set the amplitude"
+    torch.testing.assert_close(accelerations[1], 1e-3 * accelerations[0], rtol=1e-4, atol=0.0)
+    # without it the same network's prediction does not scale
+    _, plain, _ = tiny_module(data_dir, "plate", model, *AMPLITUDE[:2])
+    small = [plain.split_outputs(plain.net.step(plain.step_inputs(current + a * (d - current), a * loads)[0],
+                                                plain.initial_hidden(None, d.shape[0]))[0], a * loads,
+                                 torch.ones(()))[0] for a in (1.0, 1e-3)]
+    assert not torch.allclose(small[1], 1e-3 * small[0], rtol=1e-2)
+
+
+def test_amplitude_scaling_refuses_features_the_model_does_not_see(data_dir):
+    with pytest.raises(ConfigError, match="model.amplitude.features names \\['wind'\\]"):
+        tiny_module(data_dir, "plate", "baseline1", *AMPLITUDE[:2], "model.amplitude.features=[velocity,wind]")
+
+
+def test_with_amplitude_scaling_the_training_noise_follows_each_windows_own_motion(data_dir):
+    _, module, windows = tiny_module(data_dir, "plate", "baseline1", *AMPLITUDE)
+    batch = next(iter(torch.utils.data.DataLoader(windows, batch_size=2)))
+    d = batch["displacement"]
+    spreads = []
+    for alpha in (1.0, 1e-3):  # the same windows with their motion about the first state scaled
+        scaled = d[:, :1] + alpha * (d - d[:, :1])
+        torch.manual_seed(0)
+        noisy, _ = module._add_noise(scaled, scaled[:, 3:])
+        spreads.append((noisy - scaled).std().item())
+    assert spreads[1] == pytest.approx(1e-3 * spreads[0], rel=1e-6)

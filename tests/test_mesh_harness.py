@@ -147,7 +147,7 @@ def test_predictions_do_not_depend_on_node_numbering(mesh_runs, model):
         module.attach(graph)
         hidden = module.initial_hidden(None, d.shape[0])
         with torch.no_grad():
-            outputs.append(module.net.step(module.step_inputs(history, load), hidden)[0])
+            outputs.append(module.net.step(module.step_inputs(history, load)[0], hidden)[0])
     torch.testing.assert_close(outputs[1], outputs[0][:, perm], rtol=1e-4, atol=1e-5)
 
 

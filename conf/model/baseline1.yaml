@@ -10,6 +10,10 @@ features:                                # per scene (Tables A1-A3); the same ed
   edge: ${setting:features.edge}
   globals: ${setting:features.globals}
 loads_through_mass: ${setting:loads_through_mass}   # a(n) = M^-1 F(n) + the learned rest (src/graphs/fixed.py)
+amplitude:                               # reversible instance normalisation (src/models/module.py step_inputs):
+  features: ${setting:amplitude_features}   # these inputs divided by each graph's own amplitude, the
+                                         # accelerations multiplied by it; [] = off
+  floor: 1.0e-3                          # the smallest amplitude, in training standard deviations
 hidden_init: zero                        # no hidden state
 loss:
   acc_weight: 1.0
@@ -31,6 +35,7 @@ net:
 settings:
   all:
     loads_through_mass: false
+    amplitude_features: []
     noise_std: 0.1
     layer_norm: true
   beam:                                  # docs/learning_study.md

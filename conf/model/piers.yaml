@@ -10,6 +10,10 @@ features:                                # what the network sees (Tables A1-A3),
   edge: ${setting:features.edge}
   globals: ${setting:features.globals}
 loads_through_mass: ${setting:loads_through_mass}   # a(n) = M^-1 F(n) + the learned rest (src/graphs/fixed.py)
+amplitude:                               # reversible instance normalisation (src/models/module.py step_inputs):
+  features: ${setting:amplitude_features}   # these inputs divided by each graph's own amplitude, the
+                                         # accelerations multiplied by it; [] = off
+  floor: 1.0e-3                          # the smallest amplitude, in training standard deviations
 hidden_init: physical                    # Eq. 7 (beams: element forces at the window start; meshes:
                                          # mesh-space edges, Tables A2-A3); zero = Baseline II
 loss:
@@ -36,6 +40,7 @@ net:
 settings:
   all:
     loads_through_mass: false
+    amplitude_features: []
     hidden_size: 6                       # the paper's: the six element end forces
   beam:                                  # docs/learning_study.md
     hidden_size: 32                      # 6 bounded GRU channels are too narrow (1-step 0.33 -> 0.22 x)

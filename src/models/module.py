@@ -54,6 +54,7 @@ class SimulatorModule(L.LightningModule):
         nonfinite: str = "stop",
         targets: list[str] | None = None,
         loads_through_mass: bool = False,
+        amplitude: dict[str, Any] | None = None,
     ) -> None:
         super().__init__()
         self.save_hyperparameters()
@@ -89,6 +90,7 @@ class SimulatorModule(L.LightningModule):
                 f"model.net.hidden_size={self.net.hidden_size} is smaller than data.scene={scene}'s physical "
                 f"hidden state ({spec.HIDDEN_SIZE} channels)"
             )
+        self._scaled_columns(tables, amplitude)
         self.norm = nn.ModuleDict({g: Normalizer(sizes[g]) for g in GROUPS})
         self.norm["acceleration"] = Normalizer(spec.OUTPUT_SIZE)
         self.norm["hidden"] = Normalizer(spec.HIDDEN_SIZE)
@@ -100,6 +102,23 @@ class SimulatorModule(L.LightningModule):
         self._graph = None  # set by attach or by loading a checkpoint
         self.train_seconds = 0.0  # wall time of training, summed over resumed segments
         self._segment_start: float | None = None
+
+    def _scaled_columns(self, tables: dict[str, dict[str, int]], amplitude: dict[str, Any] | None) -> None:
+        """Masks of the standardised input columns that ``model.amplitude`` divides by each
+        graph's own amplitude (none when it is off)."""
+        names = list((amplitude or {}).get("features") or [])
+        chosen = {n for g in GROUPS for n in self.features[g]}
+        unknown = [n for n in names if n not in chosen]
+        if unknown:
+            raise ConfigError(f"model.amplitude.features names {unknown}, which are not among the model's features")
+        if names and not any(n in names for g in ("node", "force") for n in self.features[g]):
+            raise ConfigError("model.amplitude.features needs a node or force feature to measure the amplitude by")
+        if names and not float(amplitude.get("floor", 0)) > 0:
+            raise ConfigError(f"model.amplitude.floor={amplitude.get('floor')} must be positive")
+        self.amplitude_floor = float(amplitude["floor"]) if names else 0.0
+        for group in ("node", "force", "edge"):
+            mask = [n in names for n in self.features[group] for _ in range(tables[group][n])]
+            self.register_buffer(f"scaled_{group}", torch.tensor(mask, dtype=torch.bool), persistent=False)
 
     # --- data -> standardised inputs -------------------------------------------------
 
@@ -142,8 +161,10 @@ class SimulatorModule(L.LightningModule):
         for name in self.targets:
             self.norm[name].fit(*statistics[name])
 
-    def step_inputs(self, history: torch.Tensor, force: torch.Tensor | None) -> StepInputs:
-        """``history (..., 3, N, D)`` (steps n-2, n-1, n) and loads ``(..., N, D)``."""
+    def step_inputs(self, history: torch.Tensor, force: torch.Tensor | None) -> tuple[StepInputs, torch.Tensor]:
+        """``history (..., 3, N, D)`` (steps n-2, n-1, n) and loads ``(..., N, D)`` -> the
+        network's inputs and each graph's amplitude ``(..., 1, 1)`` (ones unless
+        ``model.amplitude`` is on), by which the network's acceleration output is scaled."""
         g = self.graph
         lead = history.shape[:-3]
         named = {
@@ -155,19 +176,29 @@ class SimulatorModule(L.LightningModule):
 
         items = {"node": g.n_nodes, "force": g.n_nodes, "edge": g.n_edges}
 
-        def assemble(group: str) -> torch.Tensor:
+        def gather(group: str) -> torch.Tensor:
             names = self.features[group]
             if names:
                 missing = [n for n in names if n not in named[group]]
                 if missing:
                     raise ConfigError(f"model.features.{group} asks for {missing}, which these data do not record")
-                return self.norm[group](torch.cat([named[group][n] for n in names], -1))
-            # an empty group still has its batch and item axes, in the normalisers' output dtype
-            return history.new_zeros(*lead, *([items[group]] if group in items else []), 0, dtype=torch.float32)
+                return torch.cat([named[group][n] for n in names], -1)
+            # an empty group still has its batch and item axes
+            return history.new_zeros(*lead, *([items[group]] if group in items else []), 0)
 
-        return StepInputs(
-            assemble("node"), assemble("force"), assemble("edge"), assemble("globals"), self.edges
-        )
+        raw = {group: gather(group) for group in GROUPS}
+        amplitude = history.new_ones(*lead, 1, 1)
+        if self.amplitude_floor:
+            # Reversible instance normalisation, per graph and step: the RMS of its rates and
+            # loads in training standard deviations. Near-linear dynamics scale with it, so
+            # the network sees every load level alike and the loss weighs every window alike.
+            scaled = {group: getattr(self, f"scaled_{group}") for group in ("node", "force", "edge")}
+            rates = torch.cat([raw[k][..., scaled[k]] / self.norm[k].std[scaled[k]] for k in ("node", "force")], -1)
+            amplitude = rates.square().mean((-2, -1), keepdim=True).sqrt().clamp_min(self.amplitude_floor)
+            for group, mask in scaled.items():
+                raw[group] = torch.where(mask, raw[group] / amplitude, raw[group])
+        normed = {g: self.norm[g](x) if x.shape[-1] else x.float() for g, x in raw.items()}
+        return StepInputs(normed["node"], normed["force"], normed["edge"], normed["globals"], self.edges), amplitude
 
     def initial_hidden(self, internal_force: torch.Tensor | None, batch: int) -> torch.Tensor:
         """The hidden state before the first step: the scene's physical state (Eq. 7 on
@@ -187,12 +218,13 @@ class SimulatorModule(L.LightningModule):
         return self.net.unroll(inputs, hidden)
 
     def split_outputs(
-        self, out: torch.Tensor, force: torch.Tensor | None
+        self, out: torch.Tensor, force: torch.Tensor | None, amplitude: torch.Tensor
     ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-        """Standardised outputs and the step's loads -> physical accelerations (with the
-        loads' own, M^-1 F, where the model learns only the rest) and extra targets."""
+        """Standardised outputs, the step's loads and the graphs' amplitudes (``step_inputs``)
+        -> physical accelerations (with the loads' own, M^-1 F, where the model learns only
+        the rest) and extra targets."""
         spec_out = self.norm["acceleration"].mean.shape[0]
-        accel = self.norm["acceleration"].inverse(out[..., :spec_out])
+        accel = self.norm["acceleration"].inverse(out[..., :spec_out]) * amplitude
         if self.hparams.loads_through_mass:
             accel = accel + self.graph.load_acceleration(force)
         extras, first = {}, spec_out
@@ -232,9 +264,10 @@ class SimulatorModule(L.LightningModule):
         accel = acceleration(d[:, 1 : w + 1], d[:, 2 : w + 2], following, self.graph.dt)
         if self.hparams.loads_through_mass:  # the network learns what the loads alone do not explain
             accel = accel - self.graph.load_acceleration(batch["external_force"])
-        targets = {"acceleration": self.norm["acceleration"](accel)}
+        inputs, amplitude = self.step_inputs(history, batch.get("external_force"))
+        targets = {"acceleration": self.norm["acceleration"](accel / amplitude)}
         targets |= {name: self.norm[name](batch[name]) for name in self.targets}
-        return self.step_inputs(history, batch.get("external_force")), targets
+        return inputs, targets
 
     def _losses(
         self, batch: dict[str, torch.Tensor], d: torch.Tensor, following: torch.Tensor
@@ -280,10 +313,16 @@ class SimulatorModule(L.LightningModule):
         every state the model treats as current (steps s .. s+W-1 of the window, free
         degrees of freedom), and each step's target moved by (1 - gamma) of its noise, so
         the model learns to pull a noisy state back towards the data. For one-step
-        windows this is MeshGraphNets' scheme exactly."""
+        windows this is MeshGraphNets' scheme exactly. With ``model.amplitude`` on, the
+        noise scales with each step's own motion (in units of the training spread),
+        so that the largest loads' spread does not swamp the small ones' motion."""
         g = self.graph
         w = following.shape[1]
         eps = torch.randn_like(d[:, 2 : w + 2]) * self.noise_scale.to(d.dtype) * (~g.fixed)
+        if self.amplitude_floor:  # noise relative to each step's own motion, as the inputs are
+            spread = self.noise_scale.to(d.dtype) / self.hparams.noise["std"]  # one step's change, training std
+            motion = (d[:, 2 : w + 2] - d[:, 1 : w + 1]) / spread.clamp_min(torch.finfo(d.dtype).tiny)
+            eps = eps * motion.square().mean((-2, -1), keepdim=True).sqrt().clamp_min(self.amplitude_floor)
         noisy = d.clone()
         noisy[:, 2 : w + 2] += eps
         return noisy, following + (1.0 - self.hparams.noise["gamma"]) * eps
