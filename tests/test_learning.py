@@ -77,14 +77,17 @@ def test_the_velocity_survives_the_inputs_standardisation(data_dir, scene, model
     """The node velocity (d(n) - d(n-1)) / dt, which the dynamics need, is a linear function
     of the standardised float32 inputs a model sees, to 1e-3 of its size on every test
     trajectory, however small its motion: whether the inputs hold it directly or as a
-    difference of displacements (or a velocity and an acceleration one step back)."""
+    difference of displacements (or a velocity and an acceleration one step back), and in
+    units of each graph's amplitude where the model scales its rates by it."""
     dm, module, _ = tiny_module(data_dir, scene, model)
     test = dm.trajectories("test")
     d = test.displacement
     history = torch.stack([d[:, :-2], d[:, 1:-1], d[:, 2:]], dim=2)
     loads = None if test.external_force is None else test.external_force[:, 2:]
-    x = module.step_inputs(history, loads)[0].node.double()  # what the network receives
-    truth = velocity(history[:, :, 1], history[:, :, 2], dm.graph.dt)
+    inputs, amplitude = module.step_inputs(history, loads)
+    x = inputs.node.double()  # what the network receives
+    # in units of the graph's amplitude where the model divides its rates by it (model.amplitude)
+    truth = velocity(history[:, :, 1], history[:, :, 2], dm.graph.dt) / amplitude
     free = ~dm.graph.fixed
     for k in range(truth.shape[-1]):
         rows, y = x[:, :, free[:, k]], truth[..., k][:, :, free[:, k]]
@@ -188,15 +191,3 @@ def test_amplitude_scaling_refuses_features_the_model_does_not_see(data_dir):
     with pytest.raises(ConfigError, match="model.amplitude.features names \\['wind'\\]"):
         tiny_module(data_dir, "plate", "baseline1", *AMPLITUDE[:2], "model.amplitude.features=[velocity,wind]")
 
-
-def test_with_amplitude_scaling_the_training_noise_follows_each_windows_own_motion(data_dir):
-    _, module, windows = tiny_module(data_dir, "plate", "baseline1", *AMPLITUDE)
-    batch = next(iter(torch.utils.data.DataLoader(windows, batch_size=2)))
-    d = batch["displacement"]
-    spreads = []
-    for alpha in (1.0, 1e-3):  # the same windows with their motion about the first state scaled
-        scaled = d[:, :1] + alpha * (d - d[:, :1])
-        torch.manual_seed(0)
-        noisy, _ = module._add_noise(scaled, scaled[:, 3:])
-        spreads.append((noisy - scaled).std().item())
-    assert spreads[1] == pytest.approx(1e-3 * spreads[0], rel=1e-6)

@@ -24,8 +24,8 @@ noise:
   gamma: 0.1                             # MeshGraphNets' target correction
 net:
   _target_: src.models.mpnn.EncodeProcessDecode
-  latent: 128
-  width: 128
+  latent: ${setting:latent}
+  width: ${setting:width}
   layers: 2
   message_passing: ${setting:message_passing}
   layer_norm: ${setting:layer_norm}      # MeshGraphNets' LayerNorm after every MLP but the decoder
@@ -36,6 +36,8 @@ settings:
   all:
     loads_through_mass: false
     amplitude_features: []
+    latent: 128
+    width: 128
     noise_std: 0.1
     layer_norm: true
   beam:                                  # docs/learning_study.md
@@ -51,16 +53,21 @@ settings:
       globals: [gravity, dt]
   beam@paper: {batch_size: 1, message_passing: 10, noise_std: 0.1, layer_norm: true, loads_through_mass: false}
   beam@tiny: {batch_size: 8, message_passing: 2}
-  plate:
-    batch_size: 8
-    message_passing: 5                   # 20 in the paper (plate@paper): a 2-core budget
-    features:
-      node: [prev_velocity, prev_acceleration, displacement, node_type]
+  plate:                                 # docs/learning_study.md
+    batch_size: 48                       # 6 x the windows of a network a quarter the size, in the same time:
+    latent: 64                           # 600 steps of 8 saw less than half the training windows once
+    width: 64
+    message_passing: 3                   # 20 in the paper (plate@paper); 3 hops hold most of what is predictable
+    features:                            # Table A2's, with the velocity at its own scale and the edges' motion
+      node: [displacement, velocity, prev_velocity, prev_acceleration, node_type]
       force: [external_force]
-      edge: [mesh_edge, world_edge]
+      edge: [mesh_edge, world_edge, edge_displacement, edge_velocity]
       globals: []
-  plate@paper: {batch_size: 1, message_passing: 20}
-  plate@tiny: {message_passing: 2}
+    amplitude_features: [velocity, prev_velocity, prev_acceleration, external_force, edge_velocity]   # loads
+                                         # over three decades, near-linear response: rollouts stay finite
+  plate@paper: {batch_size: 1, message_passing: 20, latent: 128, width: 128, amplitude_features: [],
+                features: {node: [prev_velocity, prev_acceleration, displacement, node_type], edge: [mesh_edge, world_edge]}}
+  plate@tiny: {message_passing: 2, batch_size: 8}
   cloth: &cloth
     batch_size: 8
     message_passing: 5                   # 15 in Table A3 (cloth@paper): a 2-core budget

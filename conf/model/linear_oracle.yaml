@@ -31,10 +31,14 @@ settings:
       globals: [gravity, dt]
   plate:
     features:
-      node: [prev_velocity, prev_acceleration, displacement, node_type]
+      node: [displacement, velocity, prev_velocity, prev_acceleration, node_type]
       force: [external_force]
-      edge: [mesh_edge, world_edge]
+      edge: [mesh_edge, world_edge, edge_displacement, edge_velocity]
       globals: []
+  plate@paper:
+    features:
+      node: [prev_velocity, prev_acceleration, displacement, node_type]
+      edge: [mesh_edge, world_edge]
   cloth: &cloth
     features:
       node: [velocity, node_type]

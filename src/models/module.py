@@ -313,16 +313,10 @@ class SimulatorModule(L.LightningModule):
         every state the model treats as current (steps s .. s+W-1 of the window, free
         degrees of freedom), and each step's target moved by (1 - gamma) of its noise, so
         the model learns to pull a noisy state back towards the data. For one-step
-        windows this is MeshGraphNets' scheme exactly. With ``model.amplitude`` on, the
-        noise scales with each step's own motion (in units of the training spread),
-        so that the largest loads' spread does not swamp the small ones' motion."""
+        windows this is MeshGraphNets' scheme exactly."""
         g = self.graph
         w = following.shape[1]
         eps = torch.randn_like(d[:, 2 : w + 2]) * self.noise_scale.to(d.dtype) * (~g.fixed)
-        if self.amplitude_floor:  # noise relative to each step's own motion, as the inputs are
-            spread = self.noise_scale.to(d.dtype) / self.hparams.noise["std"]  # one step's change, training std
-            motion = (d[:, 2 : w + 2] - d[:, 1 : w + 1]) / spread.clamp_min(torch.finfo(d.dtype).tiny)
-            eps = eps * motion.square().mean((-2, -1), keepdim=True).sqrt().clamp_min(self.amplitude_floor)
         noisy = d.clone()
         noisy[:, 2 : w + 2] += eps
         return noisy, following + (1.0 - self.hparams.noise["gamma"]) * eps

@@ -16,7 +16,7 @@ train:
   log_every: 10            # training losses logged every this many steps
   val_horizon: 100
   gradient_clip: 1.0
-  lr_start: 1.0e-4               # Sec. 4.3: 1e-4 -> 1e-6
+  lr_start: 1.0e-3               # Sec. 4.3: 1e-4 -> 1e-6; at 600 steps 1e-3 (docs/learning_study.md)
   lr_end: 1.0e-6
   lr_hold: 0.7                   # lr_start for 70 % of the run, then the decay: docs/learning_study.md
 eval:
