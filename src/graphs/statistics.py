@@ -7,9 +7,35 @@ from collections import defaultdict
 import torch
 
 from src.kinematics import acceleration
-from src.models.normalization import RunningMoments
 
 Statistics = dict[str, tuple[torch.Tensor, torch.Tensor]]
+
+
+class RunningMoments:
+    """Mean and standard deviation per channel over many arrays, in float64."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.total: torch.Tensor | None = None
+        self.squares: torch.Tensor | None = None
+
+    def add(self, x: torch.Tensor, mask: torch.Tensor | None = None) -> None:
+        """Accumulate ``x (..., c)``; ``mask`` (broadcastable to x) selects entries."""
+        x = x.to(torch.float64)
+        weight = torch.ones_like(x) if mask is None else mask.to(torch.float64).expand_as(x)
+        flat_x, flat_w = x.reshape(-1, x.shape[-1]), weight.reshape(-1, x.shape[-1])
+        total, squares = (flat_x * flat_w).sum(0), (flat_x * flat_x * flat_w).sum(0)
+        counts = flat_w.sum(0)
+        if self.total is None:
+            self.total, self.squares, self.count = total, squares, counts
+        else:
+            self.total, self.squares, self.count = self.total + total, self.squares + squares, self.count + counts
+
+    def result(self) -> tuple[torch.Tensor, torch.Tensor]:
+        count = torch.as_tensor(self.count).clamp_min(1)
+        mean = self.total / count
+        var = (self.squares / count - mean * mean).clamp_min(0)
+        return mean, var.sqrt()
 
 
 def feature_statistics(graph, trajectories) -> Statistics:
