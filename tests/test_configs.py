@@ -101,6 +101,10 @@ def test_paper_scale_carries_the_paper_hyperparameters():
     assert list(cfg.model.features.node) == ["prev_displacement", "displacement", "boundary"]
     assert baseline.model.net.layer_norm and baseline.model.noise.std == 0.1
     assert not cfg.model.loads_through_mass and not baseline.model.loads_through_mass
+    plate = compose_config("run", ["scale=paper", "data=plate", "model=baseline1", "paths.output_dir=/x"])
+    assert (plate.model.net.latent, plate.model.net.message_passing, plate.model.batch_size) == (128, 20, 1)
+    assert list(plate.model.amplitude.features) == [] and list(plate.model.features.edge) == ["mesh_edge", "world_edge"]
+    assert plate.train.lr_start == 1e-4
 
 
 @pytest.mark.parametrize("scene", SCENES)
