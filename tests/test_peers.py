@@ -23,8 +23,11 @@ def data_dir(tmp_path_factory):
 @pytest.mark.parametrize("model", ["piers", "baseline1"])
 @pytest.mark.parametrize("scene", ["elastic_beam", "plate"])
 def test_a_peer_gives_our_loss_gradients_and_predictions(data_dir, scene, model, kind):
+    # The peers replace the network alone; amplitude scaling (model.amplitude) is the module's,
+    # and with its O(1) inputs the float32 gradients of the two summation orders part by up to
+    # 1e-3 of their largest (float64: 1e-16), so it is off here.
     cfg = compose_config("run", ["scale=tiny", f"data={scene}", f"model={model}", f"paths.data_dir={data_dir}",
-                                 "paths.output_dir=/unused"])
+                                 "paths.output_dir=/unused", "model.amplitude.features=[]"])
     dm = TrajectoryDataModule(cfg.data, cfg.paths.data_dir, int(cfg.model.window), 1, 4, ["test"])
     dm.prepare_data()
     dm.setup()
