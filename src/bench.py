@@ -160,8 +160,8 @@ def _strided_randn(shape: torch.Size, stride: tuple[int, ...], dtype: torch.dtyp
 def untrained_model(defaults: list[str], overrides: list[str], device: torch.device, cfg: DictConfig | None = None):
     """A run config, its data module and an untrained model with the scene's statistics
     on ``device``: weights do not change what a step costs. ``cfg`` replaces the composed config."""
+    from src.build import build_module, check_combination, check_values
     from src.data.datamodule import TrajectoryDataModule
-    from src.run import build_module, check_combination, check_values
 
     cfg = cfg or run_config(defaults, overrides)
     check_combination(cfg)

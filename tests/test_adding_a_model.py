@@ -10,8 +10,9 @@ import json
 import pytest
 from omegaconf import OmegaConf
 
+from src.build import check_combination, check_values
 from src.provenance import ROOT
-from src.run import check_combination, check_values, train_and_evaluate
+from src.run import train_and_evaluate
 from tests.conftest import compose_config
 
 TOY = ["model=toy", f"hydra.searchpath=[file://{ROOT / 'tests' / 'toy_model'}]"]  # conf/model/ for a real one

@@ -14,6 +14,7 @@ import pytest
 import torch
 
 import src.run
+from src.build import build_module, signature
 from src.data.datamodule import TrajectoryDataModule, WindowDataset
 from src.errors import ConfigError, DataError
 from src.evaluate import rollout_windows
@@ -22,7 +23,7 @@ from src.models.module import SimulatorModule
 from src.provenance import ROOT
 from src.reports.tables import REFERENCE, collect, format_table, summarise, write_tables
 from src.rollout import flushing_subnormals, rollout
-from src.run import build_module, check_checkpoint, signature, train_and_evaluate
+from src.run import check_checkpoint, train_and_evaluate
 from tests.conftest import compose_config, run_main
 
 VARIANTS = {

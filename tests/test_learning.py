@@ -9,6 +9,7 @@ from types import SimpleNamespace
 import pytest
 import torch
 
+from src.build import build_module
 from src.data.datamodule import TrajectoryDataModule, WindowDataset
 from src.errors import ConfigError
 from src.graphs import graph_module
@@ -16,7 +17,6 @@ from src.kinematics import velocity
 from src.metrics import rmse
 from src.models.graph_inputs import StepInputs
 from src.rollout import rollout
-from src.run import build_module
 from tests.conftest import compose_config
 
 GROUPS = ("node", "force", "edge", "globals")

@@ -11,11 +11,12 @@ import numpy as np
 import pytest
 import torch
 
+from src.build import build_module
 from src.data.datamodule import TrajectoryDataModule, WindowDataset
 from src.errors import ConfigError
 from src.graphs.mesh import MeshGraph
 from src.reports.tables import collect, write_tables
-from src.run import build_module, train_and_evaluate
+from src.run import train_and_evaluate
 from tests.conftest import compose_config
 from tests.test_flag_simple import write_flag_set
 
