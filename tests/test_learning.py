@@ -172,19 +172,19 @@ def test_amplitude_scaling_makes_the_prediction_scale_with_the_motion_and_the_lo
     test = dm.trajectories("test")
     d, loads = test.displacement[:, 4:7], test.external_force[:, 6]
     current = d[:, 2:3]
-    accelerations = []
-    for alpha in (1.0, 1e-3):
+
+    def predicted(module, alpha: float) -> tuple[torch.Tensor, torch.Tensor]:
+        """The acceleration predicted for the state scaled by alpha, and the amplitude."""
         inputs, amplitude = module.step_inputs(current + alpha * (d - current), alpha * loads)
         raw, _ = module.net.step(inputs, module.initial_hidden(None, d.shape[0]))
-        accelerations.append(module.split_outputs(raw, alpha * loads, amplitude)[0])
-        assert amplitude.min() > module.amplitude_floor, "the floor, not the motion, set the amplitude"
-    torch.testing.assert_close(accelerations[1], 1e-3 * accelerations[0], rtol=1e-4, atol=0.0)
+        return module.split_outputs(raw, alpha * loads, amplitude)[0], amplitude
+
+    (large, _), (small, amplitude) = predicted(module, 1.0), predicted(module, 1e-3)
+    assert amplitude.min() > module.amplitude_floor, "the floor, not the motion, set the amplitude"
+    torch.testing.assert_close(small, 1e-3 * large, rtol=1e-4, atol=0.0)
     # without it the same network's prediction does not scale
     _, plain, _ = tiny_module(data_dir, "plate", model, *AMPLITUDE[:2])
-    small = [plain.split_outputs(plain.net.step(plain.step_inputs(current + a * (d - current), a * loads)[0],
-                                                plain.initial_hidden(None, d.shape[0]))[0], a * loads,
-                                 torch.ones(()))[0] for a in (1.0, 1e-3)]
-    assert not torch.allclose(small[1], 1e-3 * small[0], rtol=1e-2)
+    assert not torch.allclose(predicted(plain, 1e-3)[0], 1e-3 * predicted(plain, 1.0)[0], rtol=1e-2)
 
 
 def test_amplitude_scaling_refuses_features_the_model_does_not_see(data_dir):
