@@ -86,6 +86,10 @@ RUN_CONFIG_CASES = {
     "negative force weight": (["model.loss.force_weight=-1"], "model.loss.force_weight=-1 must be a number >= 0"),
     "negative noise": (["model.noise.std=-1"], "model.noise.std=-1 must be a number >= 0"),
     "noise correction above one": (["model.noise.gamma=2"], "model.noise.gamma=2 must be a number in [0, 1]"),
+    "free running the whole window": (["model.window=4", "model.free_running.steps=4"],
+                                      "model.free_running.steps=4 leaves no teacher-forced step in model.window=4"),
+    "fractional free running": (["model.free_running.steps=1.5"],
+                                "model.free_running.steps=1.5 must be an integer >= 0"),
     "unknown network argument": (["+model.net.depth=3"], "unexpected keyword argument 'depth'"),
 }
 

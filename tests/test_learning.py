@@ -58,7 +58,7 @@ def test_every_input_feature_reaches_the_loss(data_dir, scene, model):
     dm, module, windows = tiny_module(data_dir, scene, model)
     batch = next(iter(torch.utils.data.DataLoader(windows, batch_size=4)))
     d = batch["displacement"]
-    inputs, targets = module._window(batch, d, d[:, 3:])
+    inputs, targets, _ = module._window(batch, d, d[:, 3:])
     leaves = {group: getattr(inputs, group).detach().clone().requires_grad_() for group in GROUPS}
     x = StepInputs(leaves["node"], leaves["force"], leaves["edge"], leaves["globals"], inputs.edges)
     out, _ = module.unroll(x, module.initial_hidden(batch.get("internal_force_start"), d.shape[0]))
@@ -191,3 +191,52 @@ def test_amplitude_scaling_refuses_features_the_model_does_not_see(data_dir):
     with pytest.raises(ConfigError, match="model.amplitude.features names \\['wind'\\]"):
         tiny_module(data_dir, "plate", "baseline1", *AMPLITUDE[:2], "model.amplitude.features=[velocity,wind]")
 
+
+
+def test_the_free_running_loss_is_the_rollouts_own_error(data_dir):
+    """The window's free-running steps are a rollout from the state before them: their loss
+    is the squared error of the states the rollout reaches, in standardised accelerations
+    (an error e of a state is e / dt^2 of the acceleration that made it). Feeding them
+    the recorded states instead would make it the one-step error."""
+    steps, start = 3, 6
+    dm, module, _ = tiny_module(data_dir, "elastic_beam", "baseline1", f"model.window={steps + 1}",
+                                f"model.free_running.steps={steps}")
+    test = dm.trajectories("test")
+    windows = WindowDataset(test, steps + 1, 1)
+    rows = [windows.index.index((i, start)) for i in range(test.displacement.shape[0])]
+    batch = torch.utils.data.default_collate([windows[k] for k in rows])
+    with torch.no_grad():
+        got = module.window_loss(batch, train=False)["free_running"]
+    # one teacher-forced step predicts start+1; the rollout goes on from start-1 .. start+1
+    pred, _ = rollout(module, test, start=start + 1, steps=steps)
+    truth = test.displacement[:, start + 2 : start + 2 + steps]
+    g, std = module.graph, module.norm["acceleration"].std
+    error = ((pred - truth) / (g.dt**2 * std)) ** 2
+    torch.testing.assert_close(got.double(), error[..., ~g.fixed].mean().double(), rtol=1e-4, atol=0.0)
+
+
+@pytest.mark.parametrize("power", [0, 2])
+def test_the_amplitude_loss_power_weighs_a_window_by_its_size_or_not(data_dir, power):
+    """With amplitude scaling a window and its copy scaled about the current state reach
+    the network alike. ``loss_power`` 0: scaling one window of a batch leaves the loss as it
+    was; 2: the loss is weighed as in physical units, so a window scaled far up makes the
+    batch's loss its own."""
+    dm, module, windows = tiny_module(data_dir, "plate", "baseline1", *AMPLITUDE, f"model.amplitude.loss_power={power}")
+    batch = torch.utils.data.default_collate([windows[0], windows[7]])
+
+    def loss(batch, rows=slice(None)) -> float:
+        with torch.no_grad():
+            return module.window_loss({k: v[rows] for k, v in batch.items()}, train=False)["acceleration"].item()
+
+    def scaled(batch, alpha: float) -> dict[str, torch.Tensor]:
+        """The second window's motion and loads scaled by alpha about its current state."""
+        out = {k: v.clone() for k, v in batch.items()}
+        d, current = out["displacement"][1], out["displacement"][1, 2:3].clone()
+        out["displacement"][1] = current + alpha * (d - current)
+        out["external_force"][1] *= alpha
+        return out
+
+    big = scaled(batch, 1e3)
+    expected = loss(batch) if power == 0 else loss(batch, slice(1, 2))
+    assert loss(big) == pytest.approx(expected, rel=1e-3)
+    assert loss(batch, slice(0, 1)) != pytest.approx(loss(batch, slice(1, 2)), rel=1e-2)  # the windows differ

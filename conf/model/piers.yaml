@@ -14,6 +14,12 @@ amplitude:                               # reversible instance normalisation (sr
   features: ${setting:amplitude_features}   # these inputs divided by each graph's own amplitude, the
                                          # accelerations multiplied by it; [] = off
   floor: 1.0e-3                          # the smallest amplitude, in training standard deviations
+  loss_power: ${setting:amplitude_loss_power}   # each window's loss weighed by amplitude^p: 0 = all alike,
+                                         # 2 = by its physical size, as without the scaling
+free_running:                            # the window's last steps fed with the model's own predictions,
+  steps: ${setting:free_running}         # the gradient through them (src/models/module.py _free_running);
+  weight: 1.0                            # 0 = teacher forcing throughout (paper Sec. 3.3); weight: its
+                                         # loss's, beside the teacher-forced acceleration loss's c1
 hidden_init: physical                    # Eq. 7 (beams: element forces at the window start; meshes:
                                          # mesh-space edges, Tables A2-A3); zero = Baseline II
 loss:
@@ -40,7 +46,9 @@ net:
 settings:
   all:
     loads_through_mass: false
+    free_running: 0
     amplitude_features: []
+    amplitude_loss_power: 0
     hidden_size: 6                       # the paper's: the six element end forces
   beam:                                  # docs/learning_study.md
     hidden_size: 32                      # 6 bounded GRU channels are too narrow (1-step 0.33 -> 0.22 x)

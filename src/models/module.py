@@ -6,7 +6,9 @@ window (Algorithm 1, training mode): ground-truth inputs at every step, the hidd
 state carried along. Baseline I trains on windows of one step, which makes this the
 one-step training of GNS / MeshGraphNets. Loss (Eq. 12): c1 * MSE of accelerations
 over free degrees of freedom at all window steps + c2 * MSE of the hidden state
-against the element forces at the window's last step.
+against the element forces at the window's last step. Optionally the window's last
+steps run free (``model.free_running``): fed with the model's own predictions, as in a
+rollout, their loss is the rollout's own error.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from torch import nn
 from src.errors import ConfigError, TrainingError
 from src.graphs import graph_module
 from src.graphs.statistics import Statistics
-from src.kinematics import acceleration
+from src.kinematics import acceleration, integrate
 from src.metrics import rmse, zero_acceleration_one_step
 from src.models.graph_inputs import StepInputs
 from src.models.groups import graphs_per_block, losses_in_groups
@@ -55,6 +57,7 @@ class SimulatorModule(L.LightningModule):
         targets: list[str] | None = None,
         loads_through_mass: bool = False,
         amplitude: dict[str, Any] | None = None,
+        free_running: dict[str, Any] | None = None,
     ) -> None:
         super().__init__()
         self.save_hyperparameters()
@@ -91,6 +94,8 @@ class SimulatorModule(L.LightningModule):
                 f"hidden state ({spec.HIDDEN_SIZE} channels)"
             )
         self._scaled_columns(tables, amplitude)
+        self.free_steps = int((free_running or {}).get("steps", 0))
+        self._per_step = {"external_force", *self.targets}  # batch entries with a window-step axis
         self.norm = nn.ModuleDict({g: Normalizer(sizes[g]) for g in GROUPS})
         self.norm["acceleration"] = Normalizer(spec.OUTPUT_SIZE)
         self.norm["hidden"] = Normalizer(spec.HIDDEN_SIZE)
@@ -116,6 +121,7 @@ class SimulatorModule(L.LightningModule):
         if names and not float(amplitude.get("floor", 0)) > 0:
             raise ConfigError(f"model.amplitude.floor={amplitude.get('floor')} must be positive")
         self.amplitude_floor = float(amplitude["floor"]) if names else 0.0
+        self.amplitude_power = float(amplitude.get("loss_power", 0.0)) if names else 0.0
         for group in ("node", "force", "edge"):
             mask = [n in names for n in self.features[group] for _ in range(tables[group][n])]
             self.register_buffer(f"scaled_{group}", torch.tensor(mask, dtype=torch.bool), persistent=False)
@@ -255,10 +261,10 @@ class SimulatorModule(L.LightningModule):
 
     def _window(
         self, batch: dict[str, torch.Tensor], d: torch.Tensor, following: torch.Tensor
-    ) -> tuple[StepInputs, dict[str, torch.Tensor]]:
-        """The standardised inputs of every step of windows of (noisy) displacements ``d``
-        and the standardised targets of each, by name: the accelerations that reach the
-        states ``following``, then any extra node targets."""
+    ) -> tuple[StepInputs, dict[str, torch.Tensor], torch.Tensor]:
+        """The standardised inputs of every step of windows of (noisy) displacements ``d``,
+        the standardised targets of each, by name (the accelerations that reach the states
+        ``following``, then any extra node targets), and each step's amplitude."""
         w = following.shape[1]
         history = torch.stack([d[:, 0:w], d[:, 1 : w + 1], d[:, 2 : w + 2]], dim=2)
         accel = acceleration(d[:, 1 : w + 1], d[:, 2 : w + 2], following, self.graph.dt)
@@ -267,30 +273,65 @@ class SimulatorModule(L.LightningModule):
         inputs, amplitude = self.step_inputs(history, batch.get("external_force"))
         targets = {"acceleration": self.norm["acceleration"](accel / amplitude)}
         targets |= {name: self.norm[name](batch[name]) for name in self.targets}
-        return inputs, targets
+        return inputs, targets, amplitude
 
     def _losses(
         self, batch: dict[str, torch.Tensor], d: torch.Tensor, following: torch.Tensor
     ) -> dict[str, torch.Tensor]:
-        """Eq. 12 on windows of (noisy) displacements ``d`` and the states they reach."""
+        """Eq. 12 on windows of (noisy) displacements ``d`` and the states they reach: the
+        window's first steps teacher-forced, its last ``free_running.steps`` fed with the
+        model's own predictions."""
         g = self.graph
-        inputs, targets = self._window(batch, d, following)
+        forced = following.shape[1] - self.free_steps
+        head = {k: v[:, :forced] if k in self._per_step else v for k, v in batch.items()}
+        inputs, targets, amplitude = self._window(head, d[:, : forced + 3], following[:, :forced])
         hidden = self.initial_hidden(batch.get("internal_force_start"), d.shape[0])
         out, hidden = self.unroll(inputs, hidden)
         outputs = dict(zip(targets, out.split([t.shape[-1] for t in targets.values()], dim=-1)))
         free = ~g.fixed
-        losses = {"acceleration": ((outputs["acceleration"] - targets["acceleration"]) ** 2)[..., free].mean()}
+        # amplitude^p weighs the windows back towards their physical size (p = 2: as unscaled)
+        weight = amplitude.pow(self.amplitude_power)
+        error = (outputs["acceleration"] - targets["acceleration"]) ** 2 * (weight / weight.mean())
+        losses = {"acceleration": error[..., free].mean()}
         weights = self.hparams.loss
         total = weights["acc_weight"] * losses["acceleration"]
         for name in self.targets:
             losses[name] = ((outputs[name] - targets[name]) ** 2).mean()
             total = total + weights[f"{name}_weight"] * losses[name]
+        if self.free_steps:
+            losses["free_running"], hidden = self._free_running(batch, d[:, forced : forced + 3], following, hidden)
+            total = total + self.hparams.free_running["weight"] * losses["free_running"]
         if weights["force_weight"] > 0 and g.edge_forces:
             target_force = self.norm["hidden"](g.physical_hidden(batch["internal_force_end"]))
             losses["force"] = ((hidden[..., : target_force.shape[-1]] - target_force) ** 2).mean()
             total = total + weights["force_weight"] * losses["force"]
         losses["loss"] = total
         return losses
+
+    def _free_running(
+        self, batch: dict[str, torch.Tensor], history: torch.Tensor, following: torch.Tensor, hidden: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """The loss of the window's last steps run as in a rollout from ``history`` (the
+        three states before the first of them) and ``hidden``: each step's input is the
+        state the previous step predicted, with the gradient through it, and its target
+        the acceleration that brings that state onto the recorded next one, so the loss
+        is the rollout's own error. The mean over steps, and the hidden state after them."""
+        g, first = self.graph, following.shape[1] - self.free_steps
+        spec_out = self.norm["acceleration"].mean.shape[0]
+        terms = []
+        for j in range(first, following.shape[1]):
+            loads = batch["external_force"][:, j] if "external_force" in batch else None
+            inputs, amplitude = self.step_inputs(history, loads)
+            raw, hidden = self.net.step(inputs, hidden)
+            target = acceleration(history[:, 1], history[:, 2], following[:, j], g.dt)
+            if self.hparams.loads_through_mass:
+                target = target - g.load_acceleration(loads)
+            error = (raw[..., :spec_out] - self.norm["acceleration"](target / amplitude)) ** 2
+            terms.append(error[..., ~g.fixed].mean())
+            accel, _ = self.split_outputs(raw, loads, amplitude)
+            reached = torch.where(g.fixed, following[:, j], integrate(history[:, 1], history[:, 2], accel, g.dt))
+            history = torch.stack([history[:, 1], history[:, 2], reached], dim=1)
+        return torch.stack(terms).mean(), hidden
 
     @torch.no_grad()
     def fit_closed_form(self, windows: Iterable[dict[str, torch.Tensor]]) -> None:
@@ -301,7 +342,7 @@ class SimulatorModule(L.LightningModule):
         def rows():
             for batch in windows:
                 d = batch["displacement"]
-                inputs, targets = self._window(batch, d, d[:, 3:])
+                inputs, targets, _ = self._window(batch, d, d[:, 3:])
                 masks = [(~self.graph.fixed).expand_as(targets["acceleration"])]
                 masks += [torch.ones_like(targets[name]) for name in self.targets]
                 yield self.net.features(inputs), torch.cat(list(targets.values()), -1), torch.cat(masks, -1)
