@@ -285,7 +285,7 @@ def bench_rollout(overrides: list[str], options: argparse.Namespace) -> pd.DataF
     three each). Weights do not change the cost,
     so an untrained model with the scene's statistics is timed."""
     from src.evaluate import rollout_windows
-    from src.rollout import rollout
+    from src.models.rollout import rollout
     from src.scenes import scene_module
 
     device = options.device
@@ -363,7 +363,7 @@ def bench_scaling(overrides: list[str], options: argparse.Namespace) -> pd.DataF
     exponent fitted over the sizes."""
     from src.evaluate import rollout_windows
     from src.physics.transfer import parametric_coordinates
-    from src.rollout import rollout
+    from src.models.rollout import rollout
     from src.scenes import resized, scene_module
 
     horizon = options.steps
@@ -488,7 +488,7 @@ def bench_peers(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
     each one's peak memory."""
     from src.evaluate import rollout_windows
     from src.peers import peer_of
-    from src.rollout import rollout
+    from src.models.rollout import rollout
 
     device = options.device
     rows = []

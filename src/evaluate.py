@@ -17,7 +17,7 @@ from src.checks import positive, positive_integers
 from src.data.trajectories import Trajectories
 from src.errors import ConfigError
 from src.metrics import divergence_step, rmse, rollout_rmse, zero_acceleration_one_step
-from src.rollout import one_step, rollout
+from src.models.rollout import one_step, rollout
 from src.scenes import scene_module
 
 

@@ -36,7 +36,7 @@ from src.metrics import divergence_step
 from src.models.module import SimulatorModule
 from src.reports.index import provenance_notes
 from src.reports.tables import table_runs
-from src.rollout import rollout
+from src.models.rollout import rollout
 from src.run_folder import load_trained
 from src.scenes import scene_module
 

@@ -11,7 +11,7 @@ import torch
 import src.bench
 from src.bench import untrained_model
 from src.data.trajectories import Trajectories
-from src.rollout import on_module_device
+from src.models.rollout import on_module_device
 from tests.conftest import invoke
 
 META = torch.device("meta")

@@ -22,7 +22,7 @@ from src.kinematics import acceleration
 from src.models.module import SimulatorModule
 from src.provenance import ROOT
 from src.reports.tables import REFERENCE, collect, format_table, summarise, write_tables
-from src.rollout import flushing_subnormals, rollout
+from src.models.rollout import flushing_subnormals, rollout
 from src.run import check_checkpoint, train_and_evaluate
 from tests.conftest import compose_config, run_main
 

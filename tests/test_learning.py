@@ -16,7 +16,7 @@ from src.graphs import graph_module
 from src.kinematics import velocity
 from src.metrics import rmse
 from src.models.graph_inputs import StepInputs
-from src.rollout import rollout
+from src.models.rollout import rollout
 from tests.conftest import compose_config
 
 GROUPS = ("node", "force", "edge", "globals")

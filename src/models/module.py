@@ -35,7 +35,7 @@ from src.models.graph_inputs import StepInputs
 from src.models.groups import graphs_per_block, losses_in_groups
 from src.models.incidence import EdgeIndex
 from src.models.normalization import Normalizer
-from src.rollout import one_step, rollout
+from src.models.rollout import one_step, rollout
 
 GROUPS = ("node", "force", "edge", "globals")
 log = logging.getLogger(__name__)
