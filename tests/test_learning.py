@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
+import lightning as L
 import pytest
 import torch
 
@@ -240,3 +241,34 @@ def test_the_amplitude_loss_power_weighs_a_window_by_its_size_or_not(data_dir, p
     expected = loss(batch) if power == 0 else loss(batch, slice(1, 2))
     assert loss(big) == pytest.approx(expected, rel=1e-3)
     assert loss(batch, slice(0, 1)) != pytest.approx(loss(batch, slice(1, 2)), rel=1e-2)  # the windows differ
+
+
+class _ZeroDecoder(L.Callback):
+    """Puts other weights in place for validation and back afterwards, as a weight-averaging
+    callback does (Lightning's WeightAveraging swaps at the epoch's start and end)."""
+
+    def on_validation_epoch_start(self, trainer, module) -> None:
+        self.kept = {k: v.clone() for k, v in module.net.state_dict().items()}
+        for p in module.net.parameters():
+            p.data.zero_()
+
+    def on_validation_epoch_end(self, trainer, module) -> None:
+        module.net.load_state_dict(self.kept)
+
+
+def test_validation_scores_the_weights_a_callback_puts_in_place(data_dir):
+    """The validation rollout (what picks the best checkpoint) runs on the weights that the
+    callbacks validate, not on those they swap back before the module's own epoch end."""
+    dm, module, _ = tiny_module(data_dir, "elastic_beam", "baseline1")
+
+    def validated(module, callbacks) -> dict[str, float]:
+        trainer = L.Trainer(logger=False, enable_checkpointing=False, enable_progress_bar=False,
+                            enable_model_summary=False, callbacks=callbacks, limit_val_batches=1)
+        return trainer.validate(module, datamodule=dm, verbose=False)[0]
+
+    swapped = validated(module, [_ZeroDecoder()])
+    for p in module.net.parameters():
+        p.data.zero_()
+    zeroed = validated(module, [])
+    assert swapped["val/rollout_rmse"] == pytest.approx(zeroed["val/rollout_rmse"], rel=1e-6)
+    assert swapped["val/loss"] == pytest.approx(zeroed["val/loss"], rel=1e-6)

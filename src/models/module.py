@@ -436,10 +436,12 @@ class SimulatorModule(L.LightningModule):
         # Under DDP every process validates on the whole split: sync_dist only averages equals.
         self.log("val/loss", losses["loss"], batch_size=batch["displacement"].shape[0], sync_dist=True)
 
-    def on_validation_epoch_end(self) -> None:
+    def on_validation_epoch_start(self) -> None:
         """Rollout RMSE over ``val_horizon`` steps from the start of every validation
         trajectory (what picks the best checkpoint), and the one-step RMSE over the same
-        steps beside the zero-acceleration predictor's (how far training has got)."""
+        steps beside the zero-acceleration predictor's (how far training has got). At the
+        epoch's start, after the callbacks' own (the weights a weight-averaging callback
+        validates are in place until the callbacks' epoch end, which comes before ours)."""
         data = self.trainer.datamodule.trajectories("valid")
         steps = min(self.hparams.val_horizon, data.steps - 3)
         head = data.map(lambda x: x[:, : steps + 3])
