@@ -362,8 +362,8 @@ def bench_scaling(overrides: list[str], options: argparse.Namespace) -> pd.DataF
     and a training iteration on synthetic data of the mesh's size), with the growth
     exponent fitted over the sizes."""
     from src.evaluate import rollout_windows
-    from src.physics.transfer import parametric_coordinates
     from src.models.rollout import rollout
+    from src.physics.transfer import parametric_coordinates
     from src.scenes import resized, scene_module
 
     horizon = options.steps
@@ -487,8 +487,8 @@ def bench_peers(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
     (median and spread over the rounds) with the same sizes, batches and threads, and
     each one's peak memory."""
     from src.evaluate import rollout_windows
-    from src.peers import peer_of
     from src.models.rollout import rollout
+    from src.peers import peer_of
 
     device = options.device
     rows = []

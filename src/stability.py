@@ -34,9 +34,9 @@ from src.evaluate import check_eval
 from src.graphs import graph_from_split, graph_module
 from src.metrics import divergence_step
 from src.models.module import SimulatorModule
+from src.models.rollout import rollout
 from src.reports.index import provenance_notes
 from src.reports.tables import table_runs
-from src.models.rollout import rollout
 from src.run_folder import load_trained
 from src.scenes import scene_module
 

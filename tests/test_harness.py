@@ -20,9 +20,9 @@ from src.errors import ConfigError, DataError
 from src.evaluate import rollout_windows
 from src.kinematics import acceleration
 from src.models.module import SimulatorModule
+from src.models.rollout import flushing_subnormals, rollout
 from src.provenance import ROOT
 from src.reports.tables import REFERENCE, collect, format_table, summarise, write_tables
-from src.models.rollout import flushing_subnormals, rollout
 from src.run import check_checkpoint, train_and_evaluate
 from tests.conftest import compose_config, run_main
 

@@ -9,8 +9,8 @@ import torch
 
 from src.build import build_module
 from src.data.datamodule import TrajectoryDataModule, WindowDataset
-from src.peers import peer_name, peer_of
 from src.models.rollout import one_step
+from src.peers import peer_name, peer_of
 from tests.conftest import compose_config
 
 
