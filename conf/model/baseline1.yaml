@@ -73,7 +73,8 @@ settings:
       globals: []
     amplitude_features: [velocity, prev_velocity, prev_acceleration, external_force, edge_velocity]   # loads
                                          # over three decades, near-linear response: rollouts stay finite
-  plate@paper: {batch_size: 1, message_passing: 20, latent: 128, width: 128, amplitude_features: [],
+    amplitude_loss_power: 2              # the loss weighed by physical size, as the test RMSE is (1-step 0.80 -> 0.68 x)
+  plate@paper: {batch_size: 1, message_passing: 20, latent: 128, width: 128, amplitude_features: [], amplitude_loss_power: 0,
                 features: {node: [prev_velocity, prev_acceleration, displacement, node_type], edge: [mesh_edge, world_edge]}}
   plate@tiny: {message_passing: 2, batch_size: 8}
   cloth: &cloth
