@@ -43,7 +43,7 @@ callbacks:               # Lightning callbacks, instantiated in this order
     logging_interval: step
 
 sweep:                   # set by sweeps/*.yaml: how a sweep's runs are kept and reported (not
-                         # part of any run's identity, src/run_folder.py)
+                         # part of any run's identity, src/harness/run_folder.py)
   study: false           # true: the runs go to results/runs/sweeps/<sweep>/, reported as a study
   x: null                # the swept key on the study plot's x axis; null: one row per setting
   label: null
@@ -55,7 +55,7 @@ hydra:
   run:
     dir: ${run_dir:}     # results/runs/<scene>/<scale>/<model>-<ablation>[,<overrides>]-<hash>/seed<seed>
   sweep:
-    # A multirun's own record: multirun.yaml and one file per job (src/run_folder.py SweepRecord).
+    # A multirun's own record: multirun.yaml and one file per job (src/harness/run_folder.py SweepRecord).
     dir: ${paths.results_dir}/runs/multirun/${now:%Y-%m-%d_%H-%M-%S_%f}
     # Each job in its run folder, named by its whole config. The path is absolute, so
     # Hydra's join with sweep.dir gives it unchanged: runs are found again by any sweep.
@@ -68,7 +68,7 @@ hydra:
         delay: true      # run refused at once leaves its folder as it was)
   callbacks:
     sweep_record:
-      _target_: src.run_folder.SweepRecord
+      _target_: src.harness.run_folder.SweepRecord
   help:
     app_name: python -m src.run
     template: |-

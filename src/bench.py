@@ -33,12 +33,12 @@ import torch
 from omegaconf import DictConfig, OmegaConf, open_dict
 from torch.utils._python_dispatch import TorchDispatchMode
 
-from src import provenance
-from src.atomic import write_text
-from src.cli import positive_int, user_errors
-from src.config import CONFIG_ERRORS, compose, one_line
+from src.common import provenance
+from src.common.atomic import write_text
+from src.common.errors import ConfigError
 from src.data.store import ensure_split
-from src.errors import ConfigError
+from src.harness.cli import positive_int, user_errors
+from src.harness.config import CONFIG_ERRORS, compose, one_line
 from src.reports.bench import read_bench_csv, write_bench_summary
 
 
@@ -160,8 +160,8 @@ def _strided_randn(shape: torch.Size, stride: tuple[int, ...], dtype: torch.dtyp
 def untrained_model(defaults: list[str], overrides: list[str], device: torch.device, cfg: DictConfig | None = None):
     """A run config, its data module and an untrained model with the scene's statistics
     on ``device``: weights do not change what a step costs. ``cfg`` replaces the composed config."""
-    from src.build import build_module, check_combination, check_values
     from src.data.datamodule import TrajectoryDataModule
+    from src.harness.build import build_module, check_combination, check_values
 
     cfg = cfg or run_config(defaults, overrides)
     check_combination(cfg)

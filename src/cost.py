@@ -22,11 +22,11 @@ import numpy as np
 import torch
 from omegaconf import DictConfig, open_dict
 
-from src.checks import positive, positive_value
-from src.cli import command
+from src.common.checks import positive, positive_value
+from src.common.errors import ConfigError, SolverError
 from src.data.store import load_split
-from src.errors import ConfigError, SolverError
 from src.evaluate import check_horizons
+from src.harness.cli import command
 from src.metrics import divergence_step, rollout_rmse
 from src.physics.transfer import interpolation_matrix, parametric_coordinates
 from src.reports.cost import write_cost_report

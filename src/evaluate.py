@@ -12,10 +12,10 @@ import h5py
 import torch
 from omegaconf import DictConfig
 
-from src.atomic import atomic_path
-from src.checks import positive, positive_integers
+from src.common.atomic import atomic_path
+from src.common.checks import positive, positive_integers
+from src.common.errors import ConfigError
 from src.data.trajectories import Trajectories
-from src.errors import ConfigError
 from src.metrics import divergence_step, rmse, rollout_rmse, zero_acceleration_one_step
 from src.models.rollout import one_step, rollout
 from src.scenes import scene_module

@@ -8,9 +8,9 @@ from __future__ import annotations
 import numpy as np
 from omegaconf import DictConfig
 
-from src.cli import command
+from src.common.errors import ConfigError
 from src.data.store import ensure_split, load_split
-from src.errors import ConfigError
+from src.harness.cli import command
 
 
 def split_names(cfg: DictConfig) -> list[str]:

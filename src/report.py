@@ -18,9 +18,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from src import provenance
-from src.cli import fraction, positive_int, user_errors
-from src.errors import DataError
+from src.common import provenance
+from src.common.errors import DataError
+from src.harness.cli import fraction, positive_int, user_errors
+from src.harness.run_folder import sweep_runs
 from src.reports.bench import write_bench_summary
 from src.reports.figures import write_figures
 from src.reports.index import write_index
@@ -28,7 +29,6 @@ from src.reports.paper import write_paper_comparison
 from src.reports.studies import setting, swept_key, write_studies, write_summary
 from src.reports.tables import DISPLACEMENT, collect, write_tables
 from src.reports.vibration import write_vibration
-from src.run_folder import sweep_runs
 
 
 @user_errors

@@ -25,16 +25,16 @@ from hydra.utils import instantiate
 from lightning.pytorch.utilities import rank_zero_only
 from omegaconf import DictConfig, OmegaConf
 
-from src import provenance
-from src.atomic import write_text
-from src.build import build_module, check_combination, check_values
-from src.checkpoint_io import AtomicCheckpointIO
-from src.cli import command
+from src.common import provenance
+from src.common.atomic import write_text
+from src.common.errors import ConfigError, UndefinedCombination
 from src.data.datamodule import TrajectoryDataModule
-from src.errors import ConfigError, UndefinedCombination
 from src.evaluate import evaluate
+from src.harness.build import build_module, check_combination, check_values
+from src.harness.checkpoint_io import AtomicCheckpointIO
+from src.harness.cli import command
+from src.harness.run_folder import config_hash, held, read_metrics, result_overrides
 from src.models.module import SimulatorModule
-from src.run_folder import config_hash, held, read_metrics, result_overrides
 
 log = logging.getLogger(__name__)
 
@@ -236,7 +236,7 @@ def main(cfg: DictConfig) -> float | None:
             raise
         # A grid's undefined cell (Baseline I with a Piers ablation) is no lost job: it is
         # skipped, and its folder says why. Any other refused job fails the sweep once
-        # every job has run (src.cli.command).
+        # every job has run (src.harness.cli.command).
         log.warning(f"skipped: {exc}")
         write_text(Path(cfg.paths.output_dir) / "skipped.txt", f"{exc}\n")
         return None

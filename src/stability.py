@@ -23,21 +23,21 @@ import pandas as pd
 import torch
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from src import provenance
-from src.atomic import write_text
-from src.checks import positive_value
-from src.cli import command
+from src.common import provenance
+from src.common.atomic import write_text
+from src.common.checks import positive_value
+from src.common.errors import ConfigError, SolverError
 from src.data.store import load_split
 from src.data.trajectories import Trajectories
-from src.errors import ConfigError, SolverError
 from src.evaluate import check_eval
 from src.graphs import graph_from_split, graph_module
+from src.harness.cli import command
+from src.harness.run_folder import load_trained
 from src.metrics import divergence_step
 from src.models.module import SimulatorModule
 from src.models.rollout import rollout
 from src.reports.index import provenance_notes
 from src.reports.tables import table_runs
-from src.run_folder import load_trained
 from src.scenes import scene_module
 
 log = logging.getLogger(__name__)

@@ -13,7 +13,7 @@ import torch
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig, open_dict
 
-from src.config import compose
+from src.harness.config import compose
 
 
 def pytest_configure(config: pytest.Config) -> None:

@@ -10,8 +10,8 @@ import json
 import pytest
 from omegaconf import OmegaConf
 
-from src.build import check_combination, check_values
-from src.provenance import ROOT
+from src.common.provenance import ROOT
+from src.harness.build import check_combination, check_values
 from src.run import train_and_evaluate
 from tests.conftest import compose_config
 

@@ -13,10 +13,10 @@ import h5py
 import numpy as np
 import pytest
 
+from src.common.errors import ConfigError, DataError
+from src.common.provenance import ROOT
 from src.data.h5 import FORMAT_VERSION
 from src.data.store import ensure_split, load_split, split_path
-from src.errors import ConfigError, DataError
-from src.provenance import ROOT
 from src.scenes import beam as beam_scene
 
 

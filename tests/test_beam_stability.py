@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from src.errors import SolverError
+from src.common.errors import SolverError
 from src.physics.explicit import CentralDifference, energy_balance_error, simulate
 from src.physics.modal import stable_step
 from src.scenes.beam import energy_error, sample_loads, setup

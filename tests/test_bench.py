@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 import src.bench
-from src.provenance import ROOT, allocator
+from src.common.provenance import ROOT, allocator
 from tests.conftest import invoke
 
 
@@ -44,7 +44,7 @@ JEMALLOC = ctypes.util.find_library("jemalloc")
 @pytest.mark.skipif(JEMALLOC is None, reason="libjemalloc is not installed")
 def test_a_preloaded_allocator_is_named_in_the_provenance():
     env = {**os.environ, "LD_PRELOAD": JEMALLOC}
-    code = "from src.provenance import allocator; print(allocator())"
+    code = "from src.common.provenance import allocator; print(allocator())"
     run = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True)
     assert run.stdout.split() == ["jemalloc"], run.stderr
 

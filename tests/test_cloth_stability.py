@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from src.errors import SolverError
+from src.common.errors import SolverError
 from src.physics.cloth import simulate
 from src.physics.explicit import CentralDifference
 from src.physics.modal import stable_step

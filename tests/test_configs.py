@@ -10,9 +10,9 @@ import pytest
 from omegaconf import OmegaConf
 
 import src.run
-from src.build import check_combination, check_values
-from src.errors import ConfigError
-from src.provenance import ROOT
+from src.common.errors import ConfigError
+from src.common.provenance import ROOT
+from src.harness.build import check_combination, check_values
 from tests.conftest import compose_config, invoke
 
 SCENES = sorted(p.stem for p in (ROOT / "conf" / "data").glob("*.yaml"))

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import src.cost
+from src.common.errors import ConfigError
 from src.cost import score, solver_row, variant_data
 from src.data.store import load_split
-from src.errors import ConfigError
 from src.physics.shell import rectangle_mesh
 from src.physics.transfer import interpolation_matrix, parametric_coordinates
 from src.reports.cost import front_lines

@@ -18,10 +18,10 @@ from omegaconf import open_dict
 from tfrecord import example_pb2
 from tfrecord.writer import TFRecordWriter
 
+from src.common.errors import ConfigError, DataError
+from src.common.provenance import ROOT
 from src.data.store import ensure_split, load_split
 from src.data.tfrecord import decode, index_records, masked_crc32c, read_payload
-from src.errors import ConfigError, DataError
-from src.provenance import ROOT
 from tests.conftest import compose_config
 
 NX, NY, FRAMES, DT = 4, 3, 6, 0.02

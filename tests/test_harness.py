@@ -14,14 +14,14 @@ import pytest
 import torch
 
 import src.run
-from src.build import build_module, signature
+from src.common.errors import ConfigError, DataError
+from src.common.provenance import ROOT
 from src.data.datamodule import TrajectoryDataModule, WindowDataset
-from src.errors import ConfigError, DataError
 from src.evaluate import rollout_windows
+from src.harness.build import build_module, signature
 from src.kinematics import acceleration
 from src.models.module import SimulatorModule
 from src.models.rollout import flushing_subnormals, rollout
-from src.provenance import ROOT
 from src.reports.tables import REFERENCE, collect, format_table, summarise, write_tables
 from src.run import check_checkpoint, train_and_evaluate
 from tests.conftest import compose_config, run_main
@@ -104,7 +104,7 @@ def test_metrics_are_logged_under_lightnings_usual_names(finished_runs):
 
 
 def test_progress_bars_are_shown_at_a_terminal_only(monkeypatch):
-    from src.progress import interactive
+    from src.common.progress import interactive
 
     monkeypatch.delenv("CI", raising=False)
     monkeypatch.setattr(sys.stdout, "isatty", lambda: True)

@@ -10,10 +10,10 @@ import lightning as L
 import pytest
 import torch
 
-from src.build import build_module
+from src.common.errors import ConfigError
 from src.data.datamodule import TrajectoryDataModule, WindowDataset
-from src.errors import ConfigError
 from src.graphs import graph_module
+from src.harness.build import build_module
 from src.kinematics import velocity
 from src.metrics import rmse
 from src.models.graph_inputs import StepInputs
@@ -219,9 +219,9 @@ def test_the_free_running_loss_is_the_rollouts_own_error(data_dir):
 @pytest.mark.parametrize("power", [0, 2])
 def test_the_amplitude_loss_power_weighs_a_window_by_its_size_or_not(data_dir, power):
     """With amplitude scaling a window and its copy scaled about the current state reach
-    the network alike. ``loss_power`` 0: scaling one window of a batch leaves the loss as it
-    was; 2: the loss is weighed as in physical units, so a window scaled far up makes the
-    batch's loss its own."""
+    the network alike. ``loss_power`` 0: scaling one window of a batch by alpha leaves the
+    loss as it was; 2: the loss is weighed as in physical units, so that window's share of
+    it grows by alpha^2."""
     dm, module, windows = tiny_module(data_dir, "plate", "baseline1", *AMPLITUDE, f"model.amplitude.loss_power={power}")
     batch = torch.utils.data.default_collate([windows[0], windows[7]])
 
@@ -237,9 +237,10 @@ def test_the_amplitude_loss_power_weighs_a_window_by_its_size_or_not(data_dir, p
         out["external_force"][1] *= alpha
         return out
 
-    big = scaled(batch, 1e3)
-    expected = loss(batch) if power == 0 else loss(batch, slice(1, 2))
-    assert loss(big) == pytest.approx(expected, rel=1e-3)
+    alpha = 30.0
+    first, second = loss(batch, slice(0, 1)), loss(batch, slice(1, 2))
+    expected = (first + alpha**power * second) / 2
+    assert loss(scaled(batch, alpha)) == pytest.approx(expected, rel=1e-4)
     assert loss(batch, slice(0, 1)) != pytest.approx(loss(batch, slice(1, 2)), rel=1e-2)  # the windows differ
 
 

@@ -10,9 +10,9 @@ import pytest
 import torch
 
 from src.data.datamodule import TrajectoryDataModule
+from src.harness.run_folder import load_trained
 from src.models.linear import LinearOracle
 from src.run import train_and_evaluate
-from src.run_folder import load_trained
 from tests.conftest import compose_config
 
 SCENES = ["elastic_beam", "elastoplastic_beam", "plate", "cloth", "flag_simple"]

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 import torch
 
-from src.build import build_module
+from src.common.errors import ConfigError
 from src.data.datamodule import TrajectoryDataModule, WindowDataset
-from src.errors import ConfigError
 from src.graphs.mesh import MeshGraph
+from src.harness.build import build_module
 from src.reports.tables import collect, write_tables
 from src.run import train_and_evaluate
 from tests.conftest import compose_config
@@ -156,9 +156,9 @@ def test_predictions_do_not_depend_on_node_numbering(mesh_runs, model):
 def test_rollouts_in_trajectory_groups_equal_one_batch(mesh_runs, monkeypatch, label):
     """Groups of one trajectory (and one-step chunks of one step) predict what the whole
     batch does, stress included."""
-    from src import rollout as inference
     from src.evaluate import rollout_windows
     from src.models import groups
+    from src.models import rollout as inference
 
     _, runs = mesh_runs
     cfg = runs["plate", label][0]

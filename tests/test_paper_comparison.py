@@ -6,7 +6,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from src.errors import DataError
+from src.common.errors import DataError
 from src.reports.paper import write_paper_comparison
 from src.reports.tables import REFERENCE
 

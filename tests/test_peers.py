@@ -7,8 +7,8 @@ from __future__ import annotations
 import pytest
 import torch
 
-from src.build import build_module
 from src.data.datamodule import TrajectoryDataModule, WindowDataset
+from src.harness.build import build_module
 from src.models.rollout import one_step
 from src.peers import peer_name, peer_of
 from tests.conftest import compose_config

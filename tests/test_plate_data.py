@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 from omegaconf import open_dict
 
+from src.common.errors import ConfigError
+from src.common.provenance import ROOT
 from src.data.store import ensure_split, load_split
-from src.errors import ConfigError
-from src.provenance import ROOT
 from src.scenes.plate import nodal_stress, setup
 from tests.conftest import compose_config
 

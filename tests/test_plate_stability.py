@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from omegaconf import open_dict
 
-from src.errors import SolverError
+from src.common.errors import SolverError
 from src.physics.explicit import CentralDifference, energy_balance_error, simulate
 from src.physics.modal import stable_step
 from src.scenes.plate import sample_loads, setup

@@ -12,7 +12,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from src.errors import ConfigError
+from src.common.errors import ConfigError
 from src.run import train_and_evaluate
 from tests.conftest import compose_config
 

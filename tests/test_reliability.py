@@ -13,10 +13,10 @@ import pytest
 import torch
 
 import src.run
-from src.atomic import write_text
-from src.errors import ConfigError, OutputError, TrainingError
+from src.common.atomic import write_text
+from src.common.errors import ConfigError, OutputError, TrainingError
+from src.common.provenance import ROOT
 from src.models.module import SimulatorModule
-from src.provenance import ROOT
 from src.run import train_and_evaluate
 from tests.conftest import compose_config, run_main
 
@@ -131,7 +131,7 @@ def test_interrupted_multirun_reruns_only_unfinished_jobs(tmp_path, data_dir, ca
 WRITER = """
 import sys, time
 from pathlib import Path
-from src.atomic import atomic_path
+from src.common.atomic import atomic_path
 path, stop = Path(sys.argv[1]), sys.argv[2]
 with atomic_path(path) as tmp:
     with open(tmp, "w") as f:
@@ -199,7 +199,7 @@ def test_full_disk_fails_clearly_and_keeps_the_earlier_file(tmp_path, monkeypatc
     def no_space(*args, **kwargs):
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr("src.atomic.os.replace", no_space)
+    monkeypatch.setattr("src.common.atomic.os.replace", no_space)
     with pytest.raises(OutputError, match=r"table.md: cannot write \(No space left on device\); the files already"):
         write_text(target, "new result\n")
     assert target.read_text() == "earlier result\n"

@@ -12,7 +12,7 @@ import sys
 import pytest
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-from src.provenance import ROOT
+from src.common.provenance import ROOT
 from tests.conftest import compose_config
 
 

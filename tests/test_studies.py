@@ -17,7 +17,7 @@ import src.cost
 import src.report
 import src.run
 import src.stability
-from src.provenance import ROOT
+from src.common.provenance import ROOT
 from src.reports.figures import Geometry, draw, frame, view
 from src.reports.plotting import plt
 from src.reports.studies import format_study, summarise_study
@@ -244,7 +244,7 @@ def test_error_against_run_time_needs_a_solver(studies, monkeypatch, capsys):
 
 
 def test_a_stress_case_scales_lists_and_scalars_and_names_an_unknown_key():
-    from src.errors import ConfigError
+    from src.common.errors import ConfigError
     from src.stability import stressed
 
     data = compose_config("generate", ["data=plate", "scale=tiny"]).data

@@ -12,9 +12,9 @@ from omegaconf import OmegaConf
 
 import src.report
 import src.run
-from src.errors import ConfigError
+from src.common.errors import ConfigError
+from src.harness.run_folder import held, result_overrides, sweep_runs
 from src.reports.tables import REFERENCE
-from src.run_folder import held, result_overrides, sweep_runs
 from tests.conftest import call_main, run_main
 
 TINY = ["model=piers", "data=elastic_beam", "scale=tiny"]

@@ -37,7 +37,7 @@ net:
   layer_norm: ${setting:layer_norm}      # MeshGraphNets' LayerNorm after every MLP but the decoder
 
 # The values above that differ by scene and scale, at the default scale; `<scene>@<scale>`
-# changes them at one scale (src/config.py model_setting). The command line wins.
+# changes them at one scale (src/harness/config.py model_setting). The command line wins.
 settings:
   all:
     loads_through_mass: false

@@ -15,7 +15,6 @@ loads_through_mass: ${setting:loads_through_mass}   # a(n) = M^-1 F(n) + the lea
 hidden_init: zero                        # no hidden state
 loss: {acc_weight: 1.0, force_weight: 0.0, stress_weight: 1.0}
 noise: {std: 0.0, gamma: 0.1}            # fitted to the recorded states as they are
-free_running: {steps: 0, weight: 0.0}   # one-step windows
 net:
   _target_: src.models.linear.LinearOracle
   ridge: 1.0e-6                          # x the mean of the normal matrix's diagonal

@@ -41,7 +41,7 @@ net:
                                          # false: torch operations (also where no C compiler is found)
 
 # The values above that differ by scene (data.scene, or data.name) and scale, at the
-# default scale; `<scene>@<scale>` changes them at one scale (src/config.py model_setting).
+# default scale; `<scene>@<scale>` changes them at one scale (src/harness/config.py model_setting).
 # The command line wins over all of them: model.window=100.
 settings:
   all:

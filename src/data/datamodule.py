@@ -14,11 +14,11 @@ import torch
 from omegaconf import DictConfig
 from torch.utils.data import DataLoader, Dataset, Sampler
 
-from src.checks import positive_value
+from src.common.checks import positive_value
+from src.common.errors import ConfigError
 from src.data.h5 import TrajectorySet
 from src.data.store import ensure_split, load_split
 from src.data.trajectories import Trajectories
-from src.errors import ConfigError
 from src.graphs import graph_from_split, graph_module
 from src.graphs.statistics import feature_statistics
 

@@ -24,9 +24,9 @@ from typing import Any, Iterable
 import h5py
 import numpy as np
 
-from src.atomic import atomic_path
-from src.errors import DataError
-from src.progress import progress
+from src.common.atomic import atomic_path
+from src.common.errors import DataError
+from src.common.progress import progress
 
 FORMAT_VERSION = 1
 

@@ -17,10 +17,10 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from src import provenance
-from src.config import without_keys
+from src.common import provenance
+from src.common.errors import ConfigError
 from src.data.h5 import FORMAT_VERSION, TrajectorySet, read_split, write_split
-from src.errors import ConfigError
+from src.harness.config import without_keys
 from src.scenes import scene_module
 
 # Keys that change how fast data are made, or say how the harness uses them, not what they hold.

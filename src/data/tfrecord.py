@@ -19,7 +19,7 @@ import numpy as np
 from google.protobuf.message import DecodeError
 from tfrecord import example_pb2
 
-from src.errors import DataError
+from src.common.errors import DataError
 
 _MASK_DELTA = 0xA282EAD8  # TFRecord's CRC mask
 

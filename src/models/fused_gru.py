@@ -45,7 +45,7 @@ from pathlib import Path
 
 import torch
 
-from src.provenance import mapped_files
+from src.common.provenance import mapped_files
 
 log = logging.getLogger(__name__)
 

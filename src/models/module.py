@@ -26,7 +26,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from torch import nn
 
-from src.errors import ConfigError, TrainingError
+from src.common.errors import ConfigError, TrainingError
 from src.graphs import graph_module
 from src.graphs.statistics import Statistics
 from src.kinematics import acceleration, integrate
@@ -289,9 +289,10 @@ class SimulatorModule(L.LightningModule):
         out, hidden = self.unroll(inputs, hidden)
         outputs = dict(zip(targets, out.split([t.shape[-1] for t in targets.values()], dim=-1)))
         free = ~g.fixed
-        # amplitude^p weighs the windows back towards their physical size (p = 2: as unscaled)
-        weight = amplitude.pow(self.amplitude_power)
-        error = (outputs["acceleration"] - targets["acceleration"]) ** 2 * (weight / weight.mean())
+        # amplitude^p weighs the windows back towards their physical size (p = 2: as unscaled;
+        # the amplitude is in training standard deviations, so its square is ~1 on average).
+        # Not over the batch's mean: a batch run in groups (losses_in_groups) must weigh alike.
+        error = (outputs["acceleration"] - targets["acceleration"]) ** 2 * amplitude.pow(self.amplitude_power)
         losses = {"acceleration": error[..., free].mean()}
         weights = self.hparams.loss
         total = weights["acc_weight"] * losses["acceleration"]

@@ -14,10 +14,10 @@ import functools
 
 import torch
 
+from src.common.progress import progress
 from src.data.trajectories import Trajectories
 from src.kinematics import integrate
 from src.models.groups import graphs_per_block
-from src.progress import progress
 
 Prediction = tuple[torch.Tensor, dict[str, torch.Tensor]]  # displacements, extra targets
 

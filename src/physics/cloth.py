@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from src.errors import SolverError
+from src.common.errors import SolverError
 from src.physics.explicit import CentralDifference
 
 DOFS = ("x", "y", "z")

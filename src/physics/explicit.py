@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from src.errors import SolverError
+from src.common.errors import SolverError
 from src.physics.structure import Structure
 
 

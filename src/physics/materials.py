@@ -12,7 +12,7 @@ from typing import Protocol
 
 import numpy as np
 
-from src.checks import one_of, positive
+from src.common.checks import one_of, positive
 
 State = dict[str, np.ndarray]
 

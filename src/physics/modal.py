@@ -10,7 +10,7 @@ import numpy as np
 from scipy.linalg import eigh
 from scipy.sparse.linalg import LinearOperator, eigsh
 
-from src.errors import SolverError
+from src.common.errors import SolverError
 from src.physics.structure import Structure
 
 

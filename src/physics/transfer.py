@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from src.errors import ConfigError
+from src.common.errors import ConfigError
 
 # Barycentric coordinates this far below zero still count as inside (round-off on shared edges).
 _INSIDE = 1e-9

@@ -9,8 +9,8 @@ from pathlib import Path
 import pandas as pd
 from omegaconf import OmegaConf
 
-from src import provenance
-from src.atomic import write_text
+from src.common import provenance
+from src.common.atomic import write_text
 from src.reports.plotting import plt, save_png
 
 TARGETS = provenance.ROOT / "conf" / "bench.yaml"

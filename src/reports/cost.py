@@ -11,8 +11,8 @@ import pandas as pd
 from matplotlib.ticker import NullFormatter
 from omegaconf import DictConfig
 
-from src import provenance
-from src.atomic import write_text
+from src.common import provenance
+from src.common.atomic import write_text
 from src.reports.index import provenance_notes
 from src.reports.plotting import plt, save_png
 

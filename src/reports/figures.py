@@ -23,12 +23,12 @@ from omegaconf import OmegaConf
 from PIL import Image
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-from src.atomic import atomic_path
+from src.common.atomic import atomic_path
 from src.data.store import load_split, split_path
 from src.graphs import graph_from_split
+from src.harness.run_folder import open_rollouts, read_metrics
 from src.reports.plotting import plt, save_png
 from src.reports.tables import REFERENCE, ROWS
-from src.run_folder import open_rollouts, read_metrics
 
 SNAPSHOTS = 4  # rollout steps shown per model, evenly spaced up to the longest horizon
 GIF_FRAMES, GIF_FRAME_MS = 40, 150  # frames per animation, evenly spaced over the rollout; display time

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from src import provenance
-from src.atomic import write_text
+from src.common import provenance
+from src.common.atomic import write_text
 
 FIELDS = {"command": "- command: ", "runs": "- runs: ", "machine": "- machine: ", "dates": "- run dates: "}
 

@@ -9,9 +9,9 @@ from pathlib import Path
 import pandas as pd
 from omegaconf import OmegaConf
 
-from src import provenance
-from src.atomic import write_text
-from src.errors import DataError
+from src.common import provenance
+from src.common.atomic import write_text
+from src.common.errors import DataError
 from src.reports.index import provenance_notes
 from src.reports.tables import DISPLACEMENT, ORACLE, REFERENCE, horizon_columns, summarise, unit_text
 

@@ -10,7 +10,7 @@ matplotlib.use("Agg")  # no display on servers and in CI
 
 import matplotlib.pyplot as plt  # noqa: E402
 
-from src.atomic import atomic_path  # noqa: E402
+from src.common.atomic import atomic_path  # noqa: E402
 
 DPI = 120
 plt.rcParams.update({"figure.dpi": DPI, "axes.grid": True, "grid.alpha": 0.3, "legend.fontsize": 8})

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from src.atomic import write_text
+from src.common.atomic import write_text
 from src.reports.index import provenance_notes
 from src.reports.plotting import plt, save_png
 from src.reports.tables import (

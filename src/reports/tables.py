@@ -15,10 +15,10 @@ from typing import Any
 
 import pandas as pd
 
-from src.atomic import write_text
-from src.errors import ConfigError, DataError
+from src.common.atomic import write_text
+from src.common.errors import ConfigError, DataError
+from src.harness.run_folder import STUDIES, read_metrics
 from src.reports.index import provenance_notes
-from src.run_folder import STUDIES, read_metrics
 
 ORACLE = "Linear oracle"  # conf/model/linear_oracle.yaml: the floor a learned model must clear
 ROWS = ["Piers", "Baseline I", "Baseline II", "Baseline III", ORACLE]

@@ -10,11 +10,11 @@ from pathlib import Path
 
 import pandas as pd
 
-from src.atomic import write_text
+from src.common.atomic import write_text
+from src.harness.run_folder import open_rollouts, read_metrics
 from src.metrics import vibration_errors, vibration_keys
 from src.reports.index import provenance_notes
 from src.reports.tables import DISPLACEMENT, REFERENCE, ROWS, table_command
-from src.run_folder import open_rollouts, read_metrics
 
 # Shown as percentages, except the phase (degrees).
 HEADINGS = {"frequency": "frequency (%)", "amplitude": "RMS amplitude (%)", "phase": "phase (deg)"}

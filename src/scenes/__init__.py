@@ -25,7 +25,7 @@ from types import ModuleType
 
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from src.checks import one_of
+from src.common.checks import one_of
 
 SCENES: dict[str, str] = {
     "beam": "src.scenes.beam",

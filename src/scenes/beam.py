@@ -14,9 +14,9 @@ from typing import Any, Iterator
 import numpy as np
 from omegaconf import OmegaConf
 
-from src.checks import one_of, positive, span
+from src.common.checks import one_of, positive, span
+from src.common.errors import ConfigError
 from src.data.h5 import Schema, SplitPlan
-from src.errors import ConfigError
 from src.physics.beam import DOFS, BeamModel, ElementState
 from src.physics.explicit import energy_balance_error
 from src.physics.materials import make_material

@@ -19,9 +19,9 @@ from typing import Any, Iterator
 import numpy as np
 from omegaconf import OmegaConf
 
-from src.checks import non_negative, positive, positive_integers, span, within
+from src.common.checks import non_negative, positive, positive_integers, span, within
+from src.common.errors import ConfigError, SolverError
 from src.data.h5 import Schema, SplitPlan
-from src.errors import ConfigError, SolverError
 from src.physics.cloth import DOFS, Air, ClothModel, drag_rate, energy_balance_error, grid_mesh, simulate
 from src.physics.explicit import CentralDifference
 from src.physics.memory import keep_freed_memory

@@ -26,10 +26,10 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from src.checks import positive_value
+from src.common.checks import positive_value
+from src.common.errors import ConfigError, DataError
 from src.data.h5 import Schema, SplitPlan
 from src.data.tfrecord import Feature, decode, index_records, read_payload
-from src.errors import ConfigError, DataError
 from src.scenes.mesh_fields import MESH_SCHEMA
 
 # Bump when the conversion's output for unchanged source files changes: cached data is keyed on it.

@@ -17,9 +17,9 @@ from typing import Any, Iterator
 import numpy as np
 from omegaconf import OmegaConf
 
-from src.checks import one_of, positive, span, within
+from src.common.checks import one_of, positive, span, within
+from src.common.errors import ConfigError
 from src.data.h5 import Schema, SplitPlan
-from src.errors import ConfigError
 from src.physics.explicit import CentralDifference, energy_balance_error, simulate
 from src.physics.memory import keep_freed_memory
 from src.physics.modal import choose_substep, highest_frequency

@@ -14,8 +14,8 @@ from typing import Any, Callable, TypeVar
 import numpy as np
 from omegaconf import OmegaConf
 
-from src.checks import non_negative, non_negative_value, one_of, positive
-from src.errors import ConfigError
+from src.common.checks import non_negative, non_negative_value, one_of, positive
+from src.common.errors import ConfigError
 from src.physics.explicit import CentralDifference, Record, relax_to_equilibrium, simulate
 from src.physics.modal import choose_substep, natural_frequencies, rayleigh_coefficients, stable_step
 

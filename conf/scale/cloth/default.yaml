@@ -1,7 +1,7 @@
 # @package _global_
 # Minutes on a 2-core CPU (all splits ~2 min): a coarse flag, FLAGSIMPLE-length trajectories.
 scale:
-  sizes_of: cloth           # these sizes are this scene's (src/config.py refuses them with another)
+  sizes_of: cloth           # these sizes are this scene's (src/harness/config.py refuses them with another)
 data:
   geometry:
     cells: [16, 8]          # 153 nodes, 256 triangles

@@ -3,7 +3,7 @@
 # mesh of about its size (FLAGSIMPLE: 1,579 nodes, 3,028 triangles). 179 substeps per data
 # step, ~0.17 CPU s per trajectory-step (one core): ~23 h for all splits in one process.
 scale:
-  sizes_of: cloth           # these sizes are this scene's (src/config.py refuses them with another)
+  sizes_of: cloth           # these sizes are this scene's (src/harness/config.py refuses them with another)
 data:
   geometry:
     cells: [54, 28]         # 1,595 nodes, 3,024 triangles

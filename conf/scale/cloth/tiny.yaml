@@ -1,7 +1,7 @@
 # @package _global_
 # Seconds-scale sizes for the test suite: a coarse flag, a few short trajectories.
 scale:
-  sizes_of: cloth           # these sizes are this scene's (src/config.py refuses them with another)
+  sizes_of: cloth           # these sizes are this scene's (src/harness/config.py refuses them with another)
 data:
   geometry:
     cells: [8, 4]           # 45 nodes, 64 triangles

@@ -3,7 +3,7 @@
 # (as the paper trains all models for the same number), with the paper's learning-rate
 # decay compressed into them (docs/models.md).
 scale:
-  sizes_of: elastic_beam           # these sizes are this scene's (src/config.py refuses them with another)
+  sizes_of: elastic_beam           # these sizes are this scene's (src/harness/config.py refuses them with another)
 data:
   steps: 2002               # as in the paper: 1000-step windows and 700-step rollouts fit
   splits:

@@ -3,7 +3,7 @@
 # windows (conf/model/piers.yaml), 230,000 iterations, learning rate 1e-3 -> 1e-5. Not
 # given in the paper and chosen here: window stride 1.
 scale:
-  sizes_of: elastic_beam           # these sizes are this scene's (src/config.py refuses them with another)
+  sizes_of: elastic_beam           # these sizes are this scene's (src/harness/config.py refuses them with another)
 data:
   steps: 2002
   splits:

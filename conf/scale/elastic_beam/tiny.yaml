@@ -1,7 +1,7 @@
 # @package _global_
 # Seconds per run, for the tests.
 scale:
-  sizes_of: elastic_beam           # these sizes are this scene's (src/config.py refuses them with another)
+  sizes_of: elastic_beam           # these sizes are this scene's (src/harness/config.py refuses them with another)
 data:
   steps: 120
   splits:

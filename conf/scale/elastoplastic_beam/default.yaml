@@ -4,4 +4,4 @@ defaults:
   - /scale/elastic_beam/default
   - _self_
 scale:
-  sizes_of: elastoplastic_beam           # these sizes are this scene's (src/config.py refuses them with another)
+  sizes_of: elastoplastic_beam           # these sizes are this scene's (src/harness/config.py refuses them with another)

@@ -6,4 +6,4 @@ defaults:
 train:
   max_steps: 350000
 scale:
-  sizes_of: elastoplastic_beam           # these sizes are this scene's (src/config.py refuses them with another)
+  sizes_of: elastoplastic_beam           # these sizes are this scene's (src/harness/config.py refuses them with another)

@@ -2,7 +2,7 @@
 # Minutes per model on a 2-core CPU: the first 16 / 4 / 4 records (of 1000 / 100 / 100), whole
 # 401-frame trajectories, 1000 iterations.
 scale:
-  sizes_of: flag_simple           # these sizes are this scene's (src/config.py refuses them with another)
+  sizes_of: flag_simple           # these sizes are this scene's (src/harness/config.py refuses them with another)
 data:
   steps: null               # all 401 frames: the 350-step horizon from step 2 fits
   splits:

@@ -3,7 +3,7 @@
 # iterations, learning rate 1e-3 -> 1e-5. Not given in the paper and chosen here: window
 # stride 1, validation cadence.
 scale:
-  sizes_of: flag_simple           # these sizes are this scene's (src/config.py refuses them with another)
+  sizes_of: flag_simple           # these sizes are this scene's (src/harness/config.py refuses them with another)
 data:
   steps: null               # all 401 frames
   splits:

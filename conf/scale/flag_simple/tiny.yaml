@@ -1,7 +1,7 @@
 # @package _global_
 # Seconds per run, for the tests: the first records of each split, whole trajectories.
 scale:
-  sizes_of: flag_simple           # these sizes are this scene's (src/config.py refuses them with another)
+  sizes_of: flag_simple           # these sizes are this scene's (src/harness/config.py refuses them with another)
 data:
   steps: null               # all frames (FLAGSIMPLE: 401); the test files have a few
   splits:

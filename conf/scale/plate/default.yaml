@@ -2,7 +2,7 @@
 # The paper's 400-triangle plate, trajectories long enough for 350-step rollouts behind
 # the paper's 20-step window; all splits generate in about 3 minutes on one CPU core.
 scale:
-  sizes_of: plate           # these sizes are this scene's (src/config.py refuses them with another)
+  sizes_of: plate           # these sizes are this scene's (src/harness/config.py refuses them with another)
 data:
   steps: 400
   splits:

@@ -2,7 +2,7 @@
 # The paper's 400-triangle plate. Its trajectory counts are not given for the plate: the
 # beams' 660 / 33 / 33 are used (Sec. 4.1).
 scale:
-  sizes_of: plate           # these sizes are this scene's (src/config.py refuses them with another)
+  sizes_of: plate           # these sizes are this scene's (src/harness/config.py refuses them with another)
 data:
   steps: 400
   splits:

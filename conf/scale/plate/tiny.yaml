@@ -1,7 +1,7 @@
 # @package _global_
 # Seconds per split, for the tests: a coarse 6 x 3 grid (36 triangles) and short trajectories.
 scale:
-  sizes_of: plate           # these sizes are this scene's (src/config.py refuses them with another)
+  sizes_of: plate           # these sizes are this scene's (src/harness/config.py refuses them with another)
 data:
   mesh: {length_divisions: 6, width_divisions: 3}
   steps: 40

@@ -15,7 +15,7 @@ noise: {std: 0.0, gamma: 0.1}
 net:
   _target_: tests.toy_model.toy.LinearMessagePassing
 
-settings:                                # per scene (src/config.py model_setting)
+settings:                                # per scene (src/harness/config.py model_setting)
   all:
     batch_size: 8
   beam:

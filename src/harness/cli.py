@@ -12,8 +12,8 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 
-from src.config import CONF, CONFIG_ERRORS, check_composition, one_line
-from src.errors import ConfigError, HarnessError
+from src.common.errors import ConfigError, HarnessError
+from src.harness.config import CONF, CONFIG_ERRORS, check_composition, one_line
 
 T = TypeVar("T")
 

@@ -7,7 +7,7 @@ from typing import Any
 import torch
 from lightning.pytorch.plugins.io import TorchCheckpointIO
 
-from src.atomic import atomic_path
+from src.common.atomic import atomic_path
 
 
 class AtomicCheckpointIO(TorchCheckpointIO):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any, Iterable, Sequence
 
-from src.errors import ConfigError
+from src.common.errors import ConfigError
 
 
 def positive(node: Any, key: str, where: str, integer: bool = False) -> float:

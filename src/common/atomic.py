@@ -9,7 +9,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
-from src.errors import OutputError
+from src.common.errors import OutputError
 
 HOST = socket.gethostname().replace(".", "_")  # a writer's host, in its temporary's name
 

@@ -9,9 +9,9 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from src.checks import non_negative, non_negative_value, positive, within
+from src.common.checks import non_negative, non_negative_value, positive, within
+from src.common.errors import ConfigError, UndefinedCombination
 from src.data.datamodule import TrajectoryDataModule
-from src.errors import ConfigError, UndefinedCombination
 from src.evaluate import check_eval, check_horizons
 from src.models.module import SimulatorModule
 
@@ -64,14 +64,15 @@ def check_model(model: DictConfig) -> None:
         non_negative(model.loss, key, "model.loss")
     non_negative(model.noise, "std", "model.noise")
     within(model.noise, "gamma", "model.noise", 1.0, closed=True)
-    steps = non_negative_value(model.free_running.get("steps"), "model.free_running.steps", integer=True)
-    non_negative(model.free_running, "weight", "model.free_running")
     if model.get("amplitude"):
         non_negative(model.amplitude, "loss_power", "model.amplitude")
-    if steps >= model.window:
-        raise ConfigError(
-            f"model.free_running.steps={steps} leaves no teacher-forced step in model.window={model.window}"
-        )
+    if model.get("free_running"):  # optional: a model without it is teacher-forced throughout
+        steps = non_negative_value(model.free_running.get("steps"), "model.free_running.steps", integer=True)
+        non_negative(model.free_running, "weight", "model.free_running")
+        if steps >= model.window:
+            raise ConfigError(
+                f"model.free_running.steps={steps} leaves no teacher-forced step in model.window={model.window}"
+            )
 
 
 def signature(cfg: DictConfig, dm: TrajectoryDataModule) -> dict[str, Any]:
@@ -104,5 +105,5 @@ def build_module(cfg: DictConfig, dm: TrajectoryDataModule, train_config: str = 
         targets=list(dm.targets),
         loads_through_mass=bool(m.loads_through_mass),
         amplitude=OmegaConf.to_container(m.amplitude, resolve=True) if m.get("amplitude") else None,
-        free_running=OmegaConf.to_container(m.free_running, resolve=True),
+        free_running=OmegaConf.to_container(m.free_running, resolve=True) if m.get("free_running") else None,
     )

@@ -18,9 +18,9 @@ from hydra.errors import HydraException
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from src import provenance
-from src.errors import ConfigError
-from src.progress import interactive
+from src.common import provenance
+from src.common.errors import ConfigError
+from src.common.progress import interactive
 
 CONF = provenance.ROOT / "conf"
 SWEEPS = provenance.ROOT / "sweeps"
@@ -58,7 +58,7 @@ def user_groups(*groups: str) -> str:
 
 
 def run_folder(*, _root_: DictConfig) -> str:
-    from src.run_folder import run_dir  # here: the run folder's rules import the data and hashing code
+    from src.harness.run_folder import run_dir  # here: the run folder's rules import the data and hashing code
 
     return str(run_dir(_root_))
 

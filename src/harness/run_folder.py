@@ -29,9 +29,9 @@ from hydra.experimental.callback import Callback
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
-from src.atomic import write_text
-from src.config import without_keys
-from src.errors import ConfigError, DataError
+from src.common.atomic import write_text
+from src.common.errors import ConfigError, DataError
+from src.harness.config import without_keys
 
 if TYPE_CHECKING:
     from src.models.module import SimulatorModule
