@@ -40,6 +40,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m src.bench generate data=elastic_beam scale=paper
 	$(PY) -m src.bench train model=piers data=elastic_beam scale=default
+	for scene in elastic_beam plate cloth; do $(PY) -m src.bench peers data=$$scene || exit 1; done
 
 clean-data:
 	rm -rf data

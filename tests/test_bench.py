@@ -205,12 +205,14 @@ def test_time_to_quality_is_the_first_validation_at_or_below_the_fraction():
     assert first_reached(curve, 0.1) is None
 
 
-def test_the_summary_says_whether_ours_is_at_least_as_fast_as_the_fastest_peer(tmp_path):
+@pytest.mark.parametrize("model, rollout_verdict", [("baseline1", "meets 1 x"), ("piers", "misses 1.5 x")])
+def test_the_summary_says_whether_ours_is_at_least_as_fast_as_the_fastest_peer(tmp_path, model, rollout_verdict):
+    """Every model must be at least as fast as its fastest peer; Piers 1.5 x faster."""
     from src.reports.bench import write_bench_summary
 
     bench_dir = tmp_path / "bench"
     bench_dir.mkdir()
-    key = {"scene": "elastic_beam", "scale": "default", "model": "piers", "device": "cpu", "unit": "per iteration",
+    key = {"scene": "elastic_beam", "scale": "default", "model": model, "device": "cpu", "unit": "per iteration",
            "spread": 0.0, "peak_mb": 1.0, "date": "today"}
     rows = [{**key, "task": task, "implementation": name, "seconds": ratio, "ratio_to_ours": ratio}
             for task, peers in (("train", (1.4, 0.8)), ("rollout", (1.2, 3.0)))
@@ -218,7 +220,7 @@ def test_the_summary_says_whether_ours_is_at_least_as_fast_as_the_fastest_peer(t
     pd.DataFrame(rows).to_csv(bench_dir / "peers.csv", index=False)
     summary = write_bench_summary(bench_dir).read_text()
     ours = [line for line in summary.splitlines() if "| ours" in line]
-    assert "misses 1 x" in ours[0] and "meets 1 x" in ours[1]  # train: pyg is faster; rollout: neither is
+    assert "misses" in ours[0] and rollout_verdict in ours[1]  # train: pyg is faster; rollout: 1.2 x the fastest
 
 
 def test_the_summary_shows_the_time_each_model_took_to_reach_each_quality(tmp_path):

@@ -111,9 +111,12 @@ def write_bench_summary(bench_dir: Path) -> Path:
     if "peers" in read:
         p = read["peers"]
         slowest = p[p.implementation != "ours"].groupby(["scene", "model", "task", "device"]).ratio_to_ours.min()
-        goal = float(targets.peer_ratio.any)
+        def goal(model: str) -> float:  # Piers has a target of its own, every model the general one
+            return float(targets.peer_ratio.get(model, targets.peer_ratio.any))
+
         p = p.assign(target=[
-            f"{_meets(slowest[(sc, m, t, d)] >= goal)} {goal:g} x" if i == "ours" and (sc, m, t, d) in slowest else ""
+            f"{_meets(slowest[(sc, m, t, d)] >= goal(m))} {goal(m):g} x"
+            if i == "ours" and (sc, m, t, d) in slowest else ""
             for sc, m, t, d, i in zip(p.scene, p.model, p.task, p.device, p.implementation)
         ])
         cols = ["scene", "scale", "model", "task", "implementation", "seconds", "spread", "unit", "peak_mb",
