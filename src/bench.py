@@ -72,7 +72,7 @@ def bench_generate(overrides: list[str], options: argparse.Namespace) -> pd.Data
                 "steps": steps,
                 "seconds": round(float(total.seconds), 2),
                 "traj_steps_per_s": round(float(rate)),
-                **provenance_columns("generate", overrides, torch.device("cpu")),  # the solvers run on the CPU
+                **provenance_columns("generate", overrides, torch.device("cpu"), options),  # the solvers run on the CPU
             }
         ]
     )
@@ -196,12 +196,17 @@ def best_seconds(*runs, repeats: int = 3, device: torch.device | None = None) ->
     return best
 
 
-def provenance_columns(bench: str, overrides: list[str], device: torch.device) -> dict[str, object]:
+def provenance_columns(
+    bench: str, overrides: list[str], device: torch.device, options: argparse.Namespace | None = None
+) -> dict[str, object]:
+    """Where a row came from; its command with the options given on the command line
+    (``options.flags``, set by ``main``)."""
+    flags = list(getattr(options, "flags", []))
     return {
         "device": device_name(device),
         "threads": torch.get_num_threads(),
         "torch": torch.__version__,
-        "command": f"python -m src.bench {bench} " + " ".join([*overrides, *_device_flag(device)]),
+        "command": f"python -m src.bench {bench} " + " ".join([*flags, *overrides, *_device_flag(device)]),
         "commit": provenance.git_commit(),
         "machine": provenance.machine(),
         "allocator": provenance.allocator(),
@@ -249,7 +254,7 @@ def bench_train(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
                 "fraction_of_peak": round(achieved / peak, 4),
                 "products_alone_fraction": round(alone / peak, 4),
                 "products_share_of_time": round(share, 4),
-                **provenance_columns("train", overrides, device),
+                **provenance_columns("train", overrides, device, options),
             }
         ]
     )
@@ -319,7 +324,7 @@ def bench_rollout(overrides: list[str], options: argparse.Namespace) -> pd.DataF
                 "model_steps_per_s": round(model_rate, 1),
                 "solver_steps_per_s": round(solver_rate, 1),
                 "speedup": round(model_rate / solver_rate, 2),
-                **provenance_columns("rollout", overrides, device),
+                **provenance_columns("rollout", overrides, device, options),
             }
         ]
     )
@@ -417,7 +422,7 @@ def bench_scaling(overrides: list[str], options: argparse.Namespace) -> pd.DataF
               + (f", training ~ nodes^{group.train_exponent.iloc[0]:.2f}" if method != "solver" else ""))
     table.insert(0, "scene", str(base.name))
     table.insert(1, "scale", "default")
-    for key, value in provenance_columns("scaling", overrides, options.device).items():
+    for key, value in provenance_columns("scaling", overrides, options.device, options).items():
         table[key] = value
     return table
 
@@ -523,7 +528,7 @@ def bench_peers(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
                     "spread": (float(np.max(values)) - float(np.min(values))) / per, "rounds": len(values),
                     "peak_mb": round(memory[name] / 2**20, 1), "ratio_to_ours": round(median / ours, 3),
                     "unit": "per iteration" if task == "train" else "per trajectory-step",
-                    **provenance_columns("peers", overrides, device),
+                    **provenance_columns("peers", overrides, device, options),
                 })
                 print(f"{cfg.model.name} on {cfg.data.name}, {task}, {name}: {median / per:.4g} s {rows[-1]['unit']} "
                       f"({median / ours:.2f} x ours), peak {rows[-1]['peak_mb']} MB")
@@ -571,7 +576,7 @@ def bench_quality(overrides: list[str], options: argparse.Namespace) -> pd.DataF
                 reached = first_reached(curve, fraction)
                 row[f"seconds_to_{fraction:g}"] = None if reached is None else round(reached.wall_time - started, 1)
                 row[f"steps_to_{fraction:g}"] = None if reached is None else reached.step
-            rows.append({**row, **provenance_columns("quality", overrides, options.device)})
+            rows.append({**row, **provenance_columns("quality", overrides, options.device, options)})
             print(f"{model} ({implementation}) on {cfg.data.name}: " + ", ".join(
                 f"{f:g} x zero acceleration after {row[f'seconds_to_{f:g}']} s" for f in thresholds)
                 + f"; at the end {row['final_ratio']:.3f} x (test {row['test_one_step_vs_zero']:.3f} x)")
@@ -621,6 +626,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--results", type=Path, default=provenance.ROOT / "results", help="writes <results>/bench/")
     parser.add_argument("overrides", nargs="*", help="Hydra overrides such as data=elastic_beam")
     options = parser.parse_intermixed_args(argv)
+    # the options that differ from their defaults, for the rows' command (--device has its own)
+    options.flags = [f"--{key} {','.join(map(str, value)) if isinstance(value, list) else value}"
+                     for key, value in vars(options).items()
+                     if key not in ("bench", "overrides", "device") and value != parser.get_default(key)]
     fn, filename = BENCHES[options.bench]
     try:
         rows = fn(options.overrides, options)

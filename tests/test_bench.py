@@ -182,6 +182,9 @@ def test_peers_benchmark_sets_our_networks_beside_plain_pytorch_and_pyg(tmp_path
         assert row.ratio_to_ours == pytest.approx(row.seconds / ours[row.model, row.task], rel=0.01)
     assert (rows[rows.task == "train"].peak_mb > 0).all()  # training holds activations for the backward pass
     assert "x ours" in done.stdout and rows.threads.iloc[0] > 0 and rows.commit.notna().all()
+    command = rows.command.iloc[0]  # repeats the options it ran with but not those at their defaults (--repeats 2)
+    assert command.startswith("python -m src.bench peers --steps 3 --results ") and command.endswith(
+        f"scale=tiny paths.data_dir={tmp_path / 'data'}")
 
 
 def test_quality_benchmark_times_ours_and_the_plain_peer_to_each_fraction_of_zero_acceleration(tmp_path):
