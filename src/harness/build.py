@@ -103,7 +103,7 @@ def build_module(cfg: DictConfig, dm: TrajectoryDataModule, train_config: str = 
         signature={**signature(cfg, dm), "train_config": train_config},
         nonfinite=str(cfg.train.nonfinite),
         targets=list(dm.targets),
-        loads_through_mass=bool(m.loads_through_mass),
+        loads_through_mass=bool(m.get("loads_through_mass", False)),
         amplitude=OmegaConf.to_container(m.amplitude, resolve=True) if m.get("amplitude") else None,
         free_running=OmegaConf.to_container(m.free_running, resolve=True) if m.get("free_running") else None,
     )
