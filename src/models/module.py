@@ -283,8 +283,11 @@ class SimulatorModule(L.LightningModule):
         model's own predictions."""
         g = self.graph
         forced = following.shape[1] - self.free_steps
-        head = {k: v[:, :forced] if k in self._per_step else v for k, v in batch.items()}
-        inputs, targets, amplitude = self._window(head, d[:, : forced + 3], following[:, :forced])
+        if self.free_steps:  # the teacher-forced steps' share of the per-step entries
+            batch_forced = {k: v[:, :forced] if k in self._per_step else v for k, v in batch.items()}
+        else:
+            batch_forced = batch
+        inputs, targets, amplitude = self._window(batch_forced, d[:, : forced + 3], following[:, :forced])
         hidden = self.initial_hidden(batch.get("internal_force_start"), d.shape[0])
         out, hidden = self.unroll(inputs, hidden)
         outputs = dict(zip(targets, out.split([t.shape[-1] for t in targets.values()], dim=-1)))
@@ -292,7 +295,9 @@ class SimulatorModule(L.LightningModule):
         # amplitude^p weighs the windows back towards their physical size (p = 2: as unscaled;
         # the amplitude is in training standard deviations, so its square is ~1 on average).
         # Not over the batch's mean: a batch run in groups (losses_in_groups) must weigh alike.
-        error = (outputs["acceleration"] - targets["acceleration"]) ** 2 * amplitude.pow(self.amplitude_power)
+        error = (outputs["acceleration"] - targets["acceleration"]) ** 2
+        if self.amplitude_power:
+            error = error * amplitude.pow(self.amplitude_power)
         losses = {"acceleration": error[..., free].mean()}
         weights = self.hparams.loss
         total = weights["acc_weight"] * losses["acceleration"]
