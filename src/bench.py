@@ -31,7 +31,7 @@ import numpy as np
 import pandas as pd
 import torch
 from omegaconf import DictConfig, OmegaConf, open_dict
-from torch.utils._python_dispatch import TorchDispatchMode
+from torch.utils.flop_counter import FlopCounterMode, flop_registry
 
 from src.common import provenance
 from src.common.atomic import write_text
@@ -102,37 +102,39 @@ def matmul_rate(device: torch.device, repeats: int = 10) -> float:
     GPU's true fp32 rate: TF32 is off, torch's default, and so are the models' products)."""
     size = PEAK_SIZE[device.type]
     a, b = torch.randn(size, size, device=device), torch.randn(size, size, device=device)
-    [best] = best_seconds(lambda: a @ b, repeats=repeats, device=device)
+    [best] = best_seconds(lambda: a @ b, repeats=repeats)
     return 2 * size**3 / best
 
 
-class MatmulFlops(TorchDispatchMode):
-    """FLOPs of the dense matrix products run under it, forward and backward, from their
-    shapes (2 m k n each), and how often each product signature (operation, operand
-    shapes and strides) ran. Products with a sparse operand (the graphs' gathers and
-    sums) are data movement, not layer arithmetic, and are left out."""
+class MatmulFlops(FlopCounterMode):
+    """torch's FLOP counter (2 m k n per matrix product, forward and backward) over the
+    dense products only, also counting how often each product signature (operation,
+    operand shapes and strides) ran, for ``products_alone_seconds``. Products with a
+    sparse operand (the graphs' gathers and sums) are data movement, not layer
+    arithmetic, and count nothing (the library would count them as dense)."""
 
-    PRODUCTS = {
-        torch.ops.aten.mm.default: lambda a, b: (a, b),
-        torch.ops.aten.addmm.default: lambda c, a, b, **_: (a, b),
-        torch.ops.aten.bmm.default: lambda a, b: (a, b),
-        torch.ops.aten.baddbmm.default: lambda c, a, b, **_: (a, b),
-    }
+    PRODUCTS = (torch.ops.aten.mm, torch.ops.aten.addmm, torch.ops.aten.bmm, torch.ops.aten.baddbmm)
 
     def __init__(self) -> None:
-        super().__init__()
-        self.total = 0
         self.signatures: Counter = Counter()
+        super().__init__(display=False, custom_mapping={op: self._dense_only(op) for op in self.PRODUCTS})
 
-    def __torch_dispatch__(self, func, types, args=(), kwargs=None):
-        kwargs = kwargs or {}
-        if func in self.PRODUCTS:
-            a, b = self.PRODUCTS[func](*args, **kwargs)
-            if a.layout == torch.strided and b.layout == torch.strided:
-                self.total += 2 * a.shape[:-1].numel() * a.shape[-1] * b.shape[-1]
-                operands = tuple((t.shape, t.stride(), t.dtype) for t in args if isinstance(t, torch.Tensor))
-                self.signatures[func, operands] += 1
-        return func(*args, **kwargs)
+    def _dense_only(self, op):
+        formula = flop_registry[op]
+
+        def count(*args, out_val=None, **kwargs) -> int:
+            operands = [t for t in args if isinstance(t, torch.Tensor)]
+            if any(t.layout != torch.strided for t in operands):
+                return 0
+            self.signatures[op, tuple((t.shape, t.stride(), t.dtype) for t in operands)] += 1
+            return formula(*args, out_val=out_val, **kwargs)
+
+        count._get_raw = True  # FlopCounterMode passes the tensors, not only their shapes
+        return count
+
+    @property
+    def total(self) -> int:
+        return self.get_total_flops()
 
     def products_alone_seconds(self, device: torch.device, repeats: int = 3) -> float:
         """Wall time of the recorded products replayed alone, on operands of the same
@@ -148,8 +150,7 @@ class MatmulFlops(TorchDispatchMode):
                 for _ in range(count):
                     func(*operands)
 
-        replay()
-        return best_seconds(replay, repeats=repeats, device=device)[0]
+        return best_seconds(replay, repeats=repeats)[0]
 
 
 def _strided_randn(shape: torch.Size, stride: tuple[int, ...], dtype: torch.dtype, device: torch.device):
@@ -180,20 +181,26 @@ def run_config(defaults: list[str], overrides: list[str]) -> DictConfig:
     return compose("run", [*defaults, "scale=default", "paths.output_dir=.", *overrides])
 
 
-def best_seconds(*runs, repeats: int = 3, device: torch.device | None = None) -> list[float]:
+def best_seconds(*runs, repeats: int = 3) -> list[float]:
     """The shortest wall time of each of ``runs`` over ``repeats`` rounds, the runs taking
-    turns within a round: a shared machine's slow spells fall on all of them alike. On a
-    GPU each time includes the work the run queued."""
-    wait = torch.cuda.synchronize if device is not None and device.type == "cuda" else lambda: None
-    best = [float("inf")] * len(runs)
-    for _ in range(repeats):
-        for i, run in enumerate(runs):
-            wait()
-            start = time.perf_counter()
-            run()
-            wait()
-            best[i] = min(best[i], time.perf_counter() - start)
-    return best
+    turns within a round (``interleaved_seconds``)."""
+    return [min(seconds) for seconds in interleaved_seconds(dict(enumerate(runs)), repeats, 1).values()]
+
+
+def interleaved_seconds(runs: dict[str, Any], rounds: int, number: int) -> dict[str, list[float]]:
+    """Seconds per call of each of ``runs`` (``torch.utils.benchmark.Timer``, ``number``
+    calls a measurement), the runs taking turns in each of ``rounds`` rounds, so that a
+    shared machine's slow spells fall on all of them alike."""
+    from torch.utils.benchmark import Timer
+
+    timers = {name: Timer(stmt="run()", globals={"run": run}) for name, run in runs.items()}
+    for run in runs.values():  # warm-up: kernels built, caches filled
+        run()
+    seconds: dict[str, list[float]] = {name: [] for name in runs}
+    for _ in range(rounds):
+        for name, timer in timers.items():
+            seconds[name].append(timer.timeit(number).mean)
+    return seconds
 
 
 def provenance_columns(
@@ -274,7 +281,7 @@ def train_step_timing(module, dm, iterations: int, repeats: int = 3) -> dict[str
 
     with MatmulFlops() as flops:
         step()  # also the warm-up
-    [seconds] = best_seconds(lambda: [step() for _ in range(iterations)], repeats=repeats, device=module.device)
+    [seconds] = best_seconds(lambda: [step() for _ in range(iterations)], repeats=repeats)
     return {
         "seconds_per_iteration": seconds / iterations,
         "products": flops,
@@ -304,7 +311,6 @@ def bench_rollout(overrides: list[str], options: argparse.Namespace) -> pd.DataF
     seconds, _ = best_seconds(
         lambda: rollout(module, windows, start=2, steps=horizon),
         lambda: solver_seconds.append(solve(cfg.data, "test", horizon + 3)),
-        device=device,
     )
     solver = min(solver_seconds)
     model_rate, solver_rate = trajectories * horizon / seconds, trajectories * (horizon + 3) / solver
@@ -401,10 +407,7 @@ def bench_scaling(overrides: list[str], options: argparse.Namespace) -> pd.DataF
                 window_steps = train["batch"] * train["window"]
                 module.eval()
                 windows = rollout_windows(dm.trajectories("test"), [2], horizon).to(options.device)
-                [run] = best_seconds(
-                    lambda: rollout(module, windows, start=2, steps=horizon), repeats=options.repeats,
-                    device=options.device,
-                )
+                [run] = best_seconds(lambda: rollout(module, windows, start=2, steps=horizon), repeats=options.repeats)
                 rows.append({
                     "method": model,
                     "nodes": nodes,
@@ -467,22 +470,6 @@ def peak_memory_bytes(run) -> int:
         live += event.nbytes()
         peak = max(peak, live)
     return peak
-
-
-def interleaved_seconds(runs: dict[str, Any], rounds: int, number: int) -> dict[str, list[float]]:
-    """Seconds per call of each of ``runs`` (``torch.utils.benchmark.Timer``, ``number``
-    calls a measurement), the runs taking turns in each of ``rounds`` rounds, so that a
-    shared machine's slow spells fall on all of them alike."""
-    from torch.utils.benchmark import Timer
-
-    timers = {name: Timer(stmt="run()", globals={"run": run}) for name, run in runs.items()}
-    for run in runs.values():  # warm-up: kernels built, caches filled
-        run()
-    seconds: dict[str, list[float]] = {name: [] for name in runs}
-    for _ in range(rounds):
-        for name, timer in timers.items():
-            seconds[name].append(timer.timeit(number).mean)
-    return seconds
 
 
 def bench_peers(overrides: list[str], options: argparse.Namespace) -> pd.DataFrame:
