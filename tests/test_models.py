@@ -71,6 +71,21 @@ def _needs_kernel() -> None:
     assert fused_gru.library(6) is not None, "a C compiler is there, but the GRU kernel did not build"
 
 
+def test_kernel_builds_only_in_a_folder_no_one_else_can_write(tmp_path, monkeypatch, caplog):
+    import stat
+
+    from src.models import fused_gru
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    folder = fused_gru.kernel_folder()
+    assert folder.is_relative_to(tmp_path) and stat.S_IMODE(folder.stat().st_mode) == 0o700
+    folder.chmod(0o777)  # as a shared temporary folder: anyone could plant a library there
+    with pytest.raises(RuntimeError, match="not this user's own"):
+        fused_gru.kernel_folder()
+    assert fused_gru.library.__wrapped__(6) is None  # torch's operations instead, with a warning
+    assert "not this user's own" in caplog.text
+
+
 @pytest.mark.parametrize(
     "steps, dtype, tol, hidden",
     [

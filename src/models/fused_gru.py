@@ -23,9 +23,11 @@ took the plate's edge step from 125 to 75 us forward and from 235 to 150 us back
 (Intel Xeon, AVX-512, 16-row blocks then), and to 114 and 121 us on an AMD EPYC (AVX2).
 
 The kernel is compiled here on first use, once per hidden size, with the C compiler of
-the machine (``$CC``, else ``cc``) for its own CPU, into a per-user folder of the
-system's temporary directory (compiling takes seconds), keyed by the source,
-compiler, flags and the CPU's instruction set. Without a compiler, or
+the machine (``$CC``, else ``cc``) for its own CPU, into the user's cache folder
+(``platformdirs``: ``~/.cache/piers-bench/kernels`` on Linux, ``$XDG_CACHE_HOME`` where
+set; compiling takes seconds), keyed by the source, compiler, flags and the CPU's
+instruction set. A folder that another user owns or can write to is never loaded from:
+a shared temporary folder would let anyone plant a library this process runs. Without a compiler, or
 for tensors it does not cover (not float32 on the CPU), callers get ``None`` from
 ``library`` and use torch's operations; ``tests/test_models.py`` checks the two against
 each other in values and gradients.
@@ -39,10 +41,11 @@ import hashlib
 import logging
 import os
 import shutil
+import stat
 import subprocess
-import tempfile
 from pathlib import Path
 
+import platformdirs
 import torch
 
 from src.common.provenance import mapped_files
@@ -100,7 +103,7 @@ def _build(hidden: int) -> Path:
     sizes = [f"-DHIDDEN={hidden}", f"-DLANES={LANES}", f"-DCHUNK_BLOCKS={CHUNK_BLOCKS}"]
     flags = [*FLAGS, *_openmp_flags(cpu), *sizes]
     key = hashlib.sha256("\n".join([SOURCE.read_text(), compiler, version, cpu, *flags]).encode()).hexdigest()[:16]
-    folder = Path(tempfile.gettempdir()) / f"piers-kernels-{os.getuid()}"
+    folder = kernel_folder()
     target = folder / f"fused_gru_{hidden}_{key}.so"
     if not target.exists():
         folder.mkdir(parents=True, exist_ok=True)
@@ -111,6 +114,17 @@ def _build(hidden: int) -> Path:
             raise RuntimeError(f"{Path(compiler).name} failed: " + (built.stderr.strip().splitlines() or ["?"])[0])
         os.replace(partial, target)
     return target
+
+
+def kernel_folder() -> Path:
+    """The user's own folder of kernel builds, made private if new; a RuntimeError
+    (the caller falls back to torch's operations) where someone else could write to it."""
+    folder = platformdirs.user_cache_path("piers-bench") / "kernels"
+    folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+    status = folder.stat()
+    if status.st_uid != os.getuid() or status.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
+        raise RuntimeError(f"{folder} is not this user's own (owner or group/other write permission)")
+    return folder
 
 
 def _openmp_flags(macros: str) -> list[str]:
