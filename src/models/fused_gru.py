@@ -97,7 +97,7 @@ def _build(hidden: int) -> Path:
         raise RuntimeError(f"no C compiler: {os.environ.get('CC', 'cc')} is not on the PATH")
     version = subprocess.run([compiler, "--version"], capture_output=True, text=True).stdout
     # -march=native means another instruction set on another CPU: the predefined macros
-    # name it, so a temporary folder shared between machines never serves a foreign build.
+    # name it, so a cache folder shared between machines (a network home) never serves a foreign build.
     macros = [compiler, "-march=native", "-dM", "-E", "-x", "c", os.devnull]
     cpu = subprocess.run(macros, capture_output=True, text=True).stdout
     sizes = [f"-DHIDDEN={hidden}", f"-DLANES={LANES}", f"-DCHUNK_BLOCKS={CHUNK_BLOCKS}"]
