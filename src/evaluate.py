@@ -10,12 +10,12 @@ from typing import Any
 
 import h5py
 import torch
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from src.common.atomic import atomic_path
-from src.common.checks import positive, positive_integers
 from src.common.errors import ConfigError
 from src.data.trajectories import Trajectories
+from src.harness.schema import Eval, check
 from src.metrics import divergence_step, rmse, rollout_rmse, zero_acceleration_one_step
 from src.models.rollout import one_step, rollout
 from src.scenes import scene_module
@@ -29,14 +29,10 @@ def rollout_windows(data: Trajectories, starts: list[int], horizon: int) -> Traj
 
 
 def check_eval(eval_cfg: DictConfig) -> tuple[list[int], list[int]]:
-    """The report horizons (sorted) and rollout starts, and the divergence factor, checked
-    before any data are read."""
-    positive(eval_cfg, "divergence_factor", "eval")
-    horizons = sorted(positive_integers(eval_cfg.get("horizons"), "eval.horizons"))
-    starts = positive_integers(eval_cfg.get("starts"), "eval.starts")
-    if min(starts) < 2:
-        raise ConfigError(f"eval.starts={starts}: a rollout needs two recorded steps before its start")
-    return horizons, starts
+    """The report horizons (sorted) and rollout starts, the divergence factor checked too
+    (src/harness/schema.py), before any data are read."""
+    plan = check(Eval, OmegaConf.to_container(eval_cfg, resolve=True), "eval")
+    return sorted(plan.horizons), plan.starts
 
 
 def check_horizons(eval_cfg: DictConfig, steps: int) -> tuple[list[int], list[int]]:

@@ -117,7 +117,7 @@ def test_flops_are_counted_from_dense_products_only():
     [
         ("rollout", "model=baseline3", "Could not find 'model/baseline3' Available options in 'model': baseline1"),
         ("rollout", "data.youngs=1", "Could not override 'data.youngs'"),
-        ("train", "model.net.width=0", "model.net.width=0 must be a positive integer"),
+        ("train", "model.net.width=0", "model.net.width=0: input should be greater than 0"),
         ("train", "+model.net.depth=3", "unexpected keyword argument 'depth'"),
         ("scaling", "data=elastic_beam", "data=elastic_beam: scaling runs on the mesh scenes"),
     ],

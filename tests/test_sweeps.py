@@ -100,7 +100,7 @@ def test_one_command_makes_a_table_of_a_sweep_with_a_column_per_swept_key(grid, 
 def test_a_sweep_that_cannot_run_a_job_fails_after_running_the_others(tmp_path, data, monkeypatch, capsys):
     args = ["-m", *TINY, "train.max_steps=2,0", f"paths.results_dir={tmp_path}", f"paths.data_dir={data}"]
     assert call_main(src.run, args, monkeypatch) == 2
-    assert "train.max_steps=0 must be a positive integer" in capsys.readouterr().err.strip().splitlines()[-1]
+    assert "train.max_steps=0: input should be greater than 0" in capsys.readouterr().err.strip().splitlines()[-1]
     assert [m["train_steps"] for m in finished(tmp_path).values()] == [2]
 
 

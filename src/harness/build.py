@@ -9,10 +9,10 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from src.common.checks import non_negative, non_negative_value, positive, within
-from src.common.errors import ConfigError, UndefinedCombination
+from src.common.errors import UndefinedCombination
 from src.data.datamodule import TrajectoryDataModule
-from src.evaluate import check_eval, check_horizons
+from src.evaluate import check_horizons
+from src.harness.schema import Run, check
 from src.models.module import SimulatorModule
 
 
@@ -32,47 +32,15 @@ def check_combination(cfg: DictConfig) -> None:
 
 
 def check_values(cfg: DictConfig) -> None:
-    """Refuse the run's own values (seed, threads, training budget, evaluation) before any
-    data are read, rather than after training, or inside Lightning or torch, in many lines."""
-    non_negative_value(cfg.seed, "seed", integer=True)
-    if cfg.threads is not None:
-        non_negative_value(cfg.threads, "threads", integer=True)  # 0 or null: torch's default
-    for key in ("max_steps", "val_every", "log_every", "stride", "val_horizon"):
-        positive(cfg.train, key, "train", integer=True)
-    for key in ("lr_start", "lr_end"):
-        positive(cfg.train, key, "train")
-    non_negative(cfg.train, "gradient_clip", "train")
-    within(cfg.train, "lr_hold", "train", 1.0)
-    check_model(cfg.model)
+    """Refuse the run's own values (seed, threads, training budget, model, evaluation:
+    src/harness/schema.py) before any data are read, rather than after training, or
+    inside Lightning or torch, in many lines."""
+    values = {key: cfg[key] for key in Run.model_fields}
+    check(Run, {key: OmegaConf.to_container(v, resolve=True) if OmegaConf.is_config(v) else v
+                for key, v in values.items()})
     steps = OmegaConf.select(cfg, "data.steps", throw_on_missing=False)  # null: a file's own length (flag_simple)
     if isinstance(steps, int):
         check_horizons(cfg.eval, steps)
-    else:
-        check_eval(cfg.eval)
-
-
-NET_SIZES = ("hidden_size", "node_size", "latent", "width", "layers", "message_passing")  # those a network has
-
-
-def check_model(model: DictConfig) -> None:
-    """The network's sizes, the loss weights and the training noise."""
-    for key in NET_SIZES:
-        if key in model.net:
-            positive(model.net, key, "model.net", integer=True)
-    positive(model.loss, "acc_weight", "model.loss")
-    for key in ("force_weight", "stress_weight"):
-        non_negative(model.loss, key, "model.loss")
-    non_negative(model.noise, "std", "model.noise")
-    within(model.noise, "gamma", "model.noise", 1.0, closed=True)
-    if model.get("amplitude"):
-        non_negative(model.amplitude, "loss_power", "model.amplitude")
-    if model.get("free_running"):  # optional: a model without it is teacher-forced throughout
-        steps = non_negative_value(model.free_running.get("steps"), "model.free_running.steps", integer=True)
-        non_negative(model.free_running, "weight", "model.free_running")
-        if steps >= model.window:
-            raise ConfigError(
-                f"model.free_running.steps={steps} leaves no teacher-forced step in model.window={model.window}"
-            )
 
 
 def signature(cfg: DictConfig, dm: TrajectoryDataModule) -> dict[str, Any]:
