@@ -21,9 +21,10 @@ from typing import Any
 import numpy as np
 import torch
 from omegaconf import DictConfig, open_dict
+from pydantic import PositiveFloat, PositiveInt
 
-from src.common.checks import positive, positive_value
 from src.common.errors import ConfigError, SolverError
+from src.common.schema import Group, check
 from src.data.store import load_split
 from src.evaluate import check_horizons
 from src.harness.cli import command
@@ -32,16 +33,30 @@ from src.physics.transfer import interpolation_matrix, parametric_coordinates
 from src.reports.cost import write_cost_report
 from src.reports.tables import table_runs
 from src.scenes import resized, scene_module
+from src.scenes.schema import Courant
 
 log = logging.getLogger(__name__)
 
 
-def variant_data(data: DictConfig, variant: DictConfig, name: str) -> DictConfig:
+class Variant(Group):
+    mesh: PositiveFloat  # x the data's mesh divisions
+    courant: Courant | None  # null: the data's substep
+
+
+class Options(Group):  # conf/cost.yaml
+    split: str
+    reference: str
+    timing_seconds: PositiveFloat
+    plot_horizons: PositiveInt
+    variants: dict[str, Variant]
+
+
+def variant_data(data: DictConfig, variant: DictConfig) -> DictConfig:
     """``data`` at a variant's substep fraction and mesh size."""
-    out = resized(data, positive(variant, "mesh", f"variants.{name}"))
-    if variant.get("courant") is not None:
+    out = resized(data, float(variant.mesh))
+    if variant.courant is not None:
         with open_dict(out):
-            out.solver.courant = positive(variant, "courant", f"variants.{name}")
+            out.solver.courant = float(variant.courant)
             out.solver.substep = "auto"
     return out
 
@@ -59,7 +74,7 @@ def solver_row(
     cells = static["cells"] if "cells" in static else static["elements"]
     to_points = interpolation_matrix(points, parametric_coordinates(static["reference_position"]), cells)
     load = forcing if forcing.ndim == 3 else np.einsum("pv,btpd->btvd", to_points, forcing)
-    batch = positive(data.solver, "batch", "data.solver", integer=True)
+    batch = int(data.solver.batch)
     row = {
         "method": f"Solver: {name}",
         "nodes": len(static["reference_position"]),
@@ -116,11 +131,11 @@ def model_rows(cfg: DictConfig) -> list[dict[str, Any]]:
 def main(cfg: DictConfig) -> None:
     if not hasattr(scene_module(cfg.data.scene), "respond"):
         raise ConfigError(f"data={cfg.data.name} has no solver to compare with (its trajectories are read from files)")
+    check(Options, {key: cfg.get(key) for key in Options.model_fields})
     if cfg.reference not in cfg.variants:
         raise ConfigError(f"reference={cfg.reference} is not one of variants ({', '.join(cfg.variants)})")
-    timing = positive_value(cfg.get("timing_seconds"), "timing_seconds")
-    positive_value(cfg.get("plot_horizons"), "plot_horizons", integer=True)
-    variants = {name: variant_data(cfg.data, variant, name) for name, variant in cfg.variants.items()}
+    timing = float(cfg.timing_seconds)
+    variants = {name: variant_data(cfg.data, variant) for name, variant in cfg.variants.items()}
     split = str(cfg.split)
     test = load_split(cfg.data, split, cfg.paths.data_dir)
     horizons, starts = check_horizons(cfg.eval, int(test.attrs["steps"]))

@@ -10,12 +10,13 @@ from typing import Any
 
 import h5py
 import torch
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from src.common.atomic import atomic_path
 from src.common.errors import ConfigError
+from src.common.schema import check
 from src.data.trajectories import Trajectories
-from src.harness.schema import Eval, check
+from src.harness.schema import Eval
 from src.metrics import divergence_step, rmse, rollout_rmse, zero_acceleration_one_step
 from src.models.rollout import one_step, rollout
 from src.scenes import scene_module
@@ -31,7 +32,7 @@ def rollout_windows(data: Trajectories, starts: list[int], horizon: int) -> Traj
 def check_eval(eval_cfg: DictConfig) -> tuple[list[int], list[int]]:
     """The report horizons (sorted) and rollout starts, the divergence factor checked too
     (src/harness/schema.py), before any data are read."""
-    plan = check(Eval, OmegaConf.to_container(eval_cfg, resolve=True), "eval")
+    plan = check(Eval, eval_cfg, "eval")
     return sorted(plan.horizons), plan.starts
 
 

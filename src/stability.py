@@ -22,11 +22,12 @@ import numpy as np
 import pandas as pd
 import torch
 from omegaconf import DictConfig, OmegaConf, open_dict
+from pydantic import PositiveInt
 
 from src.common import provenance
 from src.common.atomic import write_text
-from src.common.checks import positive_value
 from src.common.errors import ConfigError, SolverError
+from src.common.schema import Group, check
 from src.data.store import load_split
 from src.data.trajectories import Trajectories
 from src.evaluate import check_eval
@@ -83,8 +84,12 @@ def stress_cases(cfg: DictConfig) -> DictConfig:
     return cfg.stress_cases[cfg.data.name]
 
 
+class HorizonFactor(Group):  # conf/stability.yaml: the stress rollouts' length, x the longest report horizon
+    horizon_factor: PositiveInt
+
+
 def stress_horizon(cfg: DictConfig) -> int:
-    factor = positive_value(cfg.get("horizon_factor"), "horizon_factor", integer=True)
+    factor = check(HorizonFactor, {"horizon_factor": cfg.get("horizon_factor")}).horizon_factor
     return factor * max(check_eval(cfg.eval)[0])
 
 

@@ -188,17 +188,18 @@ def test_bad_data_file_is_refused_with_a_one_line_error(tiny_beam, case):
 @pytest.mark.parametrize(
     "override, message",
     [
-        ("data.material.model=steel", "data.material.model='steel' is unknown"),
-        ("data.material.youngs_modulus=-1", "data.material.youngs_modulus=-1 must be a positive number"),
-        ("data.geometry.area=0", "data.geometry.area=0 must be a positive number"),
-        ("data.geometry.elements=2.5", "data.geometry.elements=2.5 must be a positive integer"),
+        ("data.material.model=steel", "data.material.model='steel': input should be 'elastic' or 'bilinear'"),
+        ("data.material.youngs_modulus=-1", "data.material.youngs_modulus=-1: input should be greater than 0"),
+        ("data.geometry.area=0", "data.geometry.area=0: input should be greater than 0"),
+        ("data.geometry.elements=2.5", "data.geometry.elements=2.5: input should be a valid integer"),
         ("data.scene=tower", "data.scene='tower' is unknown"),
-        ("data.material.hardening=mixed", "data.material.hardening='mixed' is unknown"),
+        ("data.material.hardening=mixed",
+         "data.material.hardening='mixed': input should be 'kinematic' or 'isotropic'"),
         ("data.supports.0.node=40", "data.supports[0].node=40 is not a node"),
-        ("data.loads.white_noise.force_std=[5,1]", "must satisfy 0 < low <= high"),
-        ("data.steps=2", "data.steps=2 must be at least 3"),
-        ("data.splits.train.seed=-1", "data.splits.train.seed=-1 must be an integer >= 0"),
-        ("data.section.depth_points=1", "data.section.depth_points=1 must be at least 2"),
+        ("data.loads.white_noise.force_std=[5,1]", "data.loads.white_noise.force_std=[5, 1]: must satisfy low <= high"),
+        ("data.steps=2", "data.steps=2: input should be greater than or equal to 3"),
+        ("data.splits.train.seed=-1", "data.splits.train.seed=-1: input should be greater than or equal to 0"),
+        ("data.section.depth_points=1", "data.section.depth_points=1: input should be greater than or equal to 2"),
     ],
 )
 def test_bad_config_value_is_refused_naming_the_key(tiny_beam, override, message):
@@ -259,7 +260,7 @@ def test_killed_generation_never_leaves_a_complete_looking_file(tmp_path):
     "args, message",
     [
         (["data=nope"], "Could not find 'data/nope'"),
-        (["data.material.model=steel"], "error: data.material.model='steel' is unknown"),
+        (["data.material.model=steel"], "error: data.material.model='steel': input should be 'elastic' or 'bilinear'"),
         (["data.youngs=1"], "Key 'youngs' is not in struct"),
         (["data.solver.substep=0.01"], "error: data.solver.substep=0.01 s is above the stable limit"),
     ],

@@ -12,7 +12,9 @@ from omegaconf import OmegaConf
 import src.run
 from src.common.errors import ConfigError
 from src.common.provenance import ROOT
+from src.common.schema import check
 from src.harness.build import check_combination, check_values
+from src.scenes import scene_module
 from tests.conftest import compose_config, invoke
 
 SCENES = sorted(p.stem for p in (ROOT / "conf" / "data").glob("*.yaml"))
@@ -34,6 +36,7 @@ def test_every_scene_and_scale_composes_for_generation_and_runs_and_passes_the_c
         cfg = compose_config(name, [f"data={scene}", f"scale={scale}", *extra])
         OmegaConf.to_container(cfg.data, resolve=True, throw_on_missing=True)
         assert cfg.data.name == scene and cfg.scale.name == scale
+        check(scene_module(cfg.data.scene).Data, cfg.data, "data")  # the scene's declared schema holds
     for model in MODELS:  # every model's budget, sizes and horizons at this scale pass the run's checks
         overrides = [f"data={scene}", f"scale={scale}", f"model={model}", "paths.output_dir=/x"]
         check_values(compose_config("run", overrides))

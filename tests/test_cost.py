@@ -55,12 +55,12 @@ def test_parametric_coordinates_are_the_axes_a_structure_spans():
 
 def test_a_variant_scales_every_resolution_key_and_sets_the_courant_number():
     plate = compose_config("cost", ["data=plate", "scale=tiny"])
-    half = variant_data(plate.data, plate.variants.mesh_half, "mesh_half")
+    half = variant_data(plate.data, plate.variants.mesh_half)
     assert (half.mesh.length_divisions, half.mesh.width_divisions) == (3, 2)  # 6 x 3, rounded half to even
     cloth = compose_config("cost", ["data=cloth", "scale=tiny"])
-    quarter = variant_data(cloth.data, cloth.variants.mesh_quarter, "mesh_quarter")
+    quarter = variant_data(cloth.data, cloth.variants.mesh_quarter)
     assert [max(1, round(c * 0.25)) for c in cloth.data.geometry.cells] == list(quarter.geometry.cells)
-    assert variant_data(cloth.data, cloth.variants.finest, "finest").solver.courant == 0.2
+    assert variant_data(cloth.data, cloth.variants.finest).solver.courant == 0.2
 
 
 # Replaying the test split at the data's settings gives the test data back up to this
@@ -78,7 +78,7 @@ def test_solver_variants_on_the_test_mesh_converge_to_the_finest(scene, tmp_path
     forcing = np.asarray(test[scene_module(cfg.data.scene).FORCING], dtype=np.float64)
     points = parametric_coordinates(test["reference_position"])
     rows = {
-        name: solver_row(name, variant_data(cfg.data, cfg.variants[name], name), "test", forcing, points, 0.0)
+        name: solver_row(name, variant_data(cfg.data, cfg.variants[name]), "test", forcing, points, 0.0)
         for name in ("finest", "data", "mesh_half")
     }
     scale = np.abs(test["displacement"]).max()
@@ -101,7 +101,7 @@ def test_a_variant_replays_until_its_timing_budget_is_spent_and_the_fastest_repl
     monkeypatch.setattr(beam, "respond", lambda *args: replays.append(1) or real(*args))
     ticks = iter([0.0, 3.0, 3.0, 4.0, 4.0, 6.0])  # replays of 3, 1 and 2 s: the budget of 5 s is spent after three
     monkeypatch.setattr(src.cost.time, "perf_counter", lambda: next(ticks))
-    row = solver_row("data", variant_data(cfg.data, cfg.variants["data"], "data"), "test", forcing, points, 5.0)
+    row = solver_row("data", variant_data(cfg.data, cfg.variants["data"]), "test", forcing, points, 5.0)
     assert len(replays) == 3 * -(-len(forcing) // int(cfg.data.solver.batch))  # three replays of every batch
     assert row["seconds_per_step"] == 1.0 / (forcing.shape[0] * forcing.shape[1])
 

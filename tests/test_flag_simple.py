@@ -327,8 +327,8 @@ def test_failed_conversion_keeps_the_earlier_file(tmp_path, flag_cfg):
         ("data.source_dir=null", "data=flag_simple needs data.source_dir=<folder with meta.json and the .tfrecord"),
         ("data.source_dir=/no/such/folder", "data.source_dir='/no/such/folder' is not a folder; data=flag_simple"),
         ("data.splits.train.trajectories=9", "data.splits.train.trajectories=9, but"),
-        ("data.splits.train.trajectories=0", "data.splits.train.trajectories=0 must be a positive integer"),
-        ("data.steps=2", "data.steps=2 must be at least 3"),
+        ("data.splits.train.trajectories=0", "data.splits.train.trajectories=0: input should be greater than 0"),
+        ("data.steps=2", "data.steps=2: input should be greater than or equal to 3"),
         ("data.steps=7", "data.steps=7 exceeds trajectory_length=6"),
     ],
 )

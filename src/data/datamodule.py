@@ -14,7 +14,6 @@ import torch
 from omegaconf import DictConfig
 from torch.utils.data import DataLoader, Dataset, Sampler
 
-from src.common.checks import positive_value
 from src.common.errors import ConfigError
 from src.data.h5 import TrajectorySet
 from src.data.store import ensure_split, load_split
@@ -108,13 +107,11 @@ class TrajectoryDataModule(L.LightningDataModule):
         seed: int = 0,
     ) -> None:
         super().__init__()
-        self.steps_per_epoch = positive_value(steps_per_epoch, "train.val_every", integer=True)
+        self.steps_per_epoch = int(steps_per_epoch)  # the run's schema has checked these (src/harness/schema.py)
         self.seed = int(seed)
         self.data_cfg = data
         self.data_dir = data_dir
-        self.window = positive_value(window, "model.window", integer=True)
-        self.stride = positive_value(stride, "train.stride", integer=True)
-        self.batch_size = positive_value(batch_size, "model.batch_size", integer=True)
+        self.window, self.stride, self.batch_size = int(window), int(stride), int(batch_size)
         self.splits = ["train", "valid", *eval_splits]
         self.sets: dict[str, TrajectorySet] = {}
         self._tensors: dict[str, Trajectories] = {}

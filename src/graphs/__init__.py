@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from src.common.checks import one_of
+from src.common.schema import one_of
 from src.data.h5 import TrajectorySet
 from src.graphs import beam, mesh
 

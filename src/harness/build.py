@@ -10,9 +10,10 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from src.common.errors import UndefinedCombination
+from src.common.schema import check
 from src.data.datamodule import TrajectoryDataModule
 from src.evaluate import check_horizons
-from src.harness.schema import Run, check
+from src.harness.schema import Run
 from src.models.module import SimulatorModule
 
 
@@ -35,9 +36,7 @@ def check_values(cfg: DictConfig) -> None:
     """Refuse the run's own values (seed, threads, training budget, model, evaluation:
     src/harness/schema.py) before any data are read, rather than after training, or
     inside Lightning or torch, in many lines."""
-    values = {key: cfg[key] for key in Run.model_fields}
-    check(Run, {key: OmegaConf.to_container(v, resolve=True) if OmegaConf.is_config(v) else v
-                for key, v in values.items()})
+    check(Run, {key: cfg[key] for key in Run.model_fields})
     steps = OmegaConf.select(cfg, "data.steps", throw_on_missing=False)  # null: a file's own length (flag_simple)
     if isinstance(steps, int):
         check_horizons(cfg.eval, steps)

@@ -1,36 +1,18 @@
 """The run's own values declared once: pydantic models of the seed, the threads and the
-``train``, ``model`` and ``eval`` groups, checked as a run is composed, before any data
-are read, with one line naming the first bad key (``check``).
-
-Strict: ``"5"`` is no integer and ``true`` no number. Every group may carry more keys
-than declared here (a network's own options, a scene's labels): those are checked where
-they are used. A size a network may lack (``Net``) defaults to None, which pydantic does
-not validate, while a null given on the command line is refused.
-"""
+``train``, ``model`` and ``eval`` groups, checked (src/common/schema.py ``check``) as a
+run is composed, before any data are read. A size a network may lack (``Net``) defaults
+to None, which pydantic does not validate, while a null given on the command line is
+refused."""
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
-from pydantic import (
-    BaseModel,
-    ConfigDict,
-    Field,
-    NonNegativeFloat,
-    NonNegativeInt,
-    PositiveFloat,
-    PositiveInt,
-    ValidationError,
-    model_validator,
-)
+from pydantic import Field, NonNegativeFloat, NonNegativeInt, PositiveFloat, PositiveInt, model_validator
 
-from src.common.errors import ConfigError
+from src.common.schema import Group
 
 FIRST_START = 2  # a rollout needs two recorded steps before its start
-
-
-class Group(BaseModel):
-    model_config = ConfigDict(strict=True, extra="allow")
 
 
 class Train(Group):
@@ -113,26 +95,3 @@ class Run(Group):
     train: Train
     model: Model
     eval: Eval
-
-
-def check(schema: type[Group], values: Any, where: str = "") -> Any:
-    """``values`` (plain containers) as ``schema``, or a ConfigError naming the first bad
-    key, ``where`` its prefix (``eval`` for an Eval group)."""
-    try:
-        return schema.model_validate(values)
-    except ValidationError as exc:
-        problems = exc.errors(include_url=False)
-        more = f" ({len(problems) - 1} more problems)" if len(problems) > 1 else ""
-        raise ConfigError(_line(problems[0], where) + more) from None
-
-
-def _line(problem: dict[str, Any], where: str) -> str:
-    if problem["type"] == "value_error":  # our validators' own sentence
-        return str(problem["ctx"]["error"])
-    key = where
-    for part in problem["loc"]:
-        key += f"[{part}]" if isinstance(part, int) else (f".{part}" if key else str(part))
-    message = problem["msg"][0].lower() + problem["msg"][1:]
-    if problem["type"] == "missing":
-        return f"{key} is missing: {message}"
-    return f"{key}={problem['input']!r}: {message}"

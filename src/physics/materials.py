@@ -12,8 +12,6 @@ from typing import Protocol
 
 import numpy as np
 
-from src.common.checks import one_of, positive
-
 State = dict[str, np.ndarray]
 
 
@@ -81,15 +79,11 @@ class BilinearPlastic:
         return new
 
 
-def make_material(cfg, where: str = "data.material") -> Material:
-    """Build the material named by ``cfg.model`` from a ``data.material`` config node."""
-    model = one_of(cfg.get("model"), ("elastic", "bilinear"), f"{where}.model")
-    e = positive(cfg, "youngs_modulus", where)
-    if model == "elastic":
-        return Elastic(e)
+def make_material(cfg) -> Material:
+    """The material named by ``cfg.model`` from a ``data.material`` config node, as the
+    beam scene has checked it (src/scenes/beam.py ``Material``)."""
+    if cfg.model == "elastic":
+        return Elastic(float(cfg.youngs_modulus))
     return BilinearPlastic(
-        e,
-        positive(cfg, "hardening_modulus", where),
-        positive(cfg, "yield_stress", where),
-        one_of(cfg.get("hardening"), ("kinematic", "isotropic"), f"{where}.hardening"),
+        float(cfg.youngs_modulus), float(cfg.hardening_modulus), float(cfg.yield_stress), str(cfg.hardening)
     )

@@ -1,7 +1,9 @@
 """Scene registry: what ``data.scene`` names and the module that generates it.
 
 A scene module provides ``VERSION`` (bumped when its output changes), ``SCHEMA``
-(the fields of its HDF5 files), ``plan_split(data_cfg, split) -> SplitPlan`` and
+(the fields of its HDF5 files), ``Data`` (its ``data`` config as a pydantic model,
+checked before anything is built: src/scenes/schema.py), ``plan_split(data_cfg, split)
+-> SplitPlan`` and
 ``solve_seconds(data_cfg, split, steps) -> float`` (the reference solver's time for
 the same trajectories, for the run-time columns of the reports). A scene with a solver
 also provides ``FORCING`` (the recorded field that drives its trajectories),
@@ -25,7 +27,7 @@ from types import ModuleType
 
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from src.common.checks import one_of
+from src.common.schema import one_of
 
 SCENES: dict[str, str] = {
     "beam": "src.scenes.beam",

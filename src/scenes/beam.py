@@ -9,17 +9,19 @@ element's end forces on its sender and receiver node in the global frame.
 from __future__ import annotations
 
 import math
-from typing import Any, Iterator
+from typing import Annotated, Any, Iterator, Literal
 
 import numpy as np
 from omegaconf import OmegaConf
+from pydantic import Field, NonNegativeInt, PositiveFloat, PositiveInt, model_validator
 
-from src.common.checks import one_of, positive, span
 from src.common.errors import ConfigError
+from src.common.schema import Group, Span, check
 from src.data.h5 import Schema, SplitPlan
 from src.physics.beam import DOFS, BeamModel, ElementState
 from src.physics.explicit import energy_balance_error
 from src.physics.materials import make_material
+from src.scenes.schema import Split, StructureData
 from src.scenes.structure import StructureSetup, cached_setup, response, split_size, structure_setup
 
 # Bump when the solver's output for an unchanged config changes: cached data is keyed on it.
@@ -44,27 +46,95 @@ SCHEMA: Schema = {
 }
 
 
+Dof = Literal[DOFS]  # type: ignore[valid-type]
+
+
+class Geometry(Group):
+    length: PositiveFloat  # m
+    elements: PositiveInt
+    area: PositiveFloat  # m^2
+    inertia: PositiveFloat  # m^4
+
+
+class Support(Group):
+    node: int  # from the end where negative; checked against the element count when built
+    fix: list[Dof]
+
+
+class Material(Group):
+    model: Literal["elastic", "bilinear"]
+    youngs_modulus: PositiveFloat
+    density: PositiveFloat
+    hardening_modulus: PositiveFloat | None = None  # bilinear only
+    yield_stress: PositiveFloat | None = None
+    hardening: Literal["kinematic", "isotropic"] | None = None
+
+    @model_validator(mode="after")
+    def _plastic_needs_its_curve(self) -> Material:
+        missing = [k for k in ("hardening_modulus", "yield_stress", "hardening") if getattr(self, k) is None]
+        if self.model == "bilinear" and missing:
+            raise ValueError(f"data.material.model=bilinear needs data.material.{', '.join(missing)}")
+        return self
+
+
+class Section(Group):  # Gauss-Lobatto fibre points: both ends are points, so at least 2
+    depth_points: Annotated[int, Field(ge=2)]
+    length_points: Annotated[int, Field(ge=2)]
+
+
+class WhiteNoise(Group):
+    dofs: Annotated[list[Dof], Field(min_length=1)]
+    force_std: Span  # N
+    moment_std: Span  # N m
+
+
+class Sine(Group):
+    node: NonNegativeInt  # checked against the node count when the loads are drawn
+    dof: Dof
+    frequency: PositiveFloat  # Hz
+    amplitude: Span  # N
+
+
+class Loads(Group):
+    white_noise: WhiteNoise
+    sine: Sine
+
+
+class BeamSplit(Split):
+    load: Literal["white_noise", "sine"]
+
+
+class Data(StructureData):
+    geometry: Geometry
+    supports: list[Support]
+    material: Material
+    section: Section
+    loads: Loads
+    splits: dict[str, BeamSplit]
+
+
 def build_model(data: Any) -> BeamModel:
+    check(Data, data, "data")
     g = data.geometry
-    n_el = positive(g, "elements", "data.geometry", integer=True)
+    n_el = int(g.elements)
     fixed = np.zeros((n_el + 1, 3), dtype=bool)
     for i, support in enumerate(data.supports):
         node = support.node
         if not isinstance(node, int) or not -(n_el + 1) <= node <= n_el:
             raise ConfigError(f"data.supports[{i}].node={node!r} is not a node of a {n_el}-element beam")
         for dof in support.fix:
-            fixed[node, DOFS.index(one_of(dof, DOFS, f"data.supports[{i}].fix"))] = True
+            fixed[node, DOFS.index(dof)] = True
     section = data.section
     return BeamModel(
-        length=positive(g, "length", "data.geometry"),
+        length=float(g.length),
         n_elements=n_el,
-        area=positive(g, "area", "data.geometry"),
-        inertia=positive(g, "inertia", "data.geometry"),
-        density=positive(data.material, "density", "data.material"),
+        area=float(g.area),
+        inertia=float(g.inertia),
+        density=float(data.material.density),
         material=make_material(data.material),
         fixed=fixed,
-        depth_points=_points(section, "depth_points"),
-        length_points=_points(section, "length_points"),
+        depth_points=int(section.depth_points),
+        length_points=int(section.length_points),
     )
 
 
@@ -94,11 +164,11 @@ def sample_loads(
     t = np.arange(steps) * float(data.dt)
     if kind == "white_noise":
         cfg = loads.white_noise
-        allowed = [DOFS.index(one_of(d, DOFS, f"{where}.dofs")) for d in cfg.dofs]
+        allowed = [DOFS.index(d) for d in cfg.dofs]
         candidates = [(n, d) for n in range(model.n_nodes) for d in allowed if not model.fixed[n, d]]
         if not candidates:
             raise ConfigError(f"{where}.dofs={list(cfg.dofs)} are all fixed by data.supports")
-        spans = {"force": span(cfg, "force_std", where), "moment": span(cfg, "moment_std", where)}
+        spans = {"force": tuple(cfg.force_std), "moment": tuple(cfg.moment_std)}
         for i in range(count):
             rng = np.random.default_rng([seed, first + i])
             node[i], dof[i] = candidates[rng.integers(len(candidates))]
@@ -110,11 +180,11 @@ def sample_loads(
         n = cfg.node
         if not isinstance(n, int) or not 0 <= n < model.n_nodes:
             raise ConfigError(f"{where}.node={n!r} is not a node index in 0..{model.n_nodes - 1}")
-        d = DOFS.index(one_of(cfg.dof, DOFS, f"{where}.dof"))
+        d = DOFS.index(cfg.dof)
         if model.fixed[n, d]:
             raise ConfigError(f"{where}: node {n} is fixed in {cfg.dof}")
-        low, high = span(cfg, "amplitude", where)
-        omega = 2.0 * math.pi * positive(cfg, "frequency", where)
+        low, high = cfg.amplitude
+        omega = 2.0 * math.pi * float(cfg.frequency)
         for i in range(count):
             rng = np.random.default_rng([seed, first + i])
             node[i], dof[i] = n, d
@@ -127,8 +197,9 @@ def sample_loads(
 
 def plan_split(data: Any, split: str) -> SplitPlan:
     """How to generate one split; integration happens lazily, chunk by chunk."""
+    check(Data, data, "data")
     size = split_size(data, split)
-    load_kind = one_of(data.splits[split].load, ("white_noise", "sine"), f"data.splits.{split}.load")
+    load_kind = str(data.splits[split].load)
     beam = setup(data)
     model = beam.model
     sample_loads(data, load_kind, size.seed, 0, 1, 2, model)  # check data.loads before the file is opened
@@ -201,10 +272,3 @@ def _residual_plastic_strain(state: ElementState) -> np.ndarray:
     if plastic is None:
         return np.zeros(state.deformation.shape[0])
     return np.abs(plastic).reshape(plastic.shape[0], -1).max(axis=1)
-
-
-def _points(section: Any, key: str) -> int:
-    n = positive(section, key, "data.section", integer=True)
-    if n < 2:
-        raise ConfigError(f"data.section.{key}={n} must be at least 2 (Gauss-Lobatto includes both ends)")
-    return n

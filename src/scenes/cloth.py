@@ -14,19 +14,21 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Any, Iterator
+from typing import Annotated, Any, Iterator
 
 import numpy as np
 from omegaconf import OmegaConf
+from pydantic import Field, FiniteFloat, NonNegativeFloat, PositiveFloat, PositiveInt
 
-from src.common.checks import non_negative, positive, positive_integers, span, within
-from src.common.errors import ConfigError, SolverError
+from src.common.errors import SolverError
+from src.common.schema import Group, Span, check
 from src.data.h5 import Schema, SplitPlan
 from src.physics.cloth import DOFS, Air, ClothModel, drag_rate, energy_balance_error, grid_mesh, simulate
 from src.physics.explicit import CentralDifference
 from src.physics.memory import keep_freed_memory
 from src.physics.modal import choose_substep, highest_frequency, stable_step
 from src.scenes.mesh_fields import MESH_SCHEMA
+from src.scenes.schema import Solver, Split, Steps
 from src.scenes.structure import cached_setup, split_size
 
 # Bump when the solver's output for an unchanged config changes: cached data is keyed on it.
@@ -41,6 +43,51 @@ SCHEMA: Schema = {
 
 # The explicit drag is stable well below h * rate = 2; this keeps it accurate too.
 _DRAG_STEP_LIMIT = 0.5
+
+
+class Geometry(Group):
+    width: PositiveFloat  # m, away from the pole
+    height: PositiveFloat  # m, along the pole
+    cells: Annotated[list[PositiveInt], Field(min_length=2, max_length=2)]  # along width, along height
+
+
+class Material(Group):
+    areal_density: PositiveFloat  # kg/m^2
+    stretch_stiffness: PositiveFloat  # N/m
+    poisson: Annotated[float, Field(ge=0, lt=0.5)]  # 0.5: incompressible, no plane-stress sheet
+    bending_stiffness: NonNegativeFloat  # N m
+
+
+class Damping(Group):  # Rayleigh C = alpha M + beta K
+    mass: NonNegativeFloat  # alpha, 1/s
+    stiffness: NonNegativeFloat  # beta, s
+
+
+class AirConfig(Group):
+    density: NonNegativeFloat
+    normal_drag: NonNegativeFloat
+    tangential_drag: NonNegativeFloat
+
+
+class Wind(Group):
+    speed: Span  # m/s, the mean speed's range between trajectories
+    spread: NonNegativeFloat  # deg
+    gust_intensity: NonNegativeFloat
+    gust_time: PositiveFloat  # s
+    ramp: NonNegativeFloat  # s
+
+
+class Data(Group):
+    geometry: Geometry
+    material: Material
+    damping: Damping
+    gravity: Annotated[list[FiniteFloat], Field(min_length=3, max_length=3)]  # m/s^2, a world vector
+    air: AirConfig
+    wind: Wind
+    dt: PositiveFloat
+    steps: Steps
+    solver: Solver
+    splits: dict[str, Split]
 
 
 @dataclass
@@ -59,22 +106,21 @@ class ClothSetup:
 
 
 def build_model(data: Any) -> ClothModel:
+    check(Data, data, "data")
     keep_freed_memory(bool(data.solver.get("keep_freed_memory")))  # the opt-in: process-wide
     g, mat = data.geometry, data.material
-    width, height = positive(g, "width", "data.geometry"), positive(g, "height", "data.geometry")
-    counts = positive_integers(g.get("cells"), "data.geometry.cells", count=2)  # along width, along height
-    poisson = within(mat, "poisson", "data.material", 0.5)  # 0.5: incompressible, no plane-stress sheet
-    mesh_pos, tri = grid_mesh(width, height, *counts)
+    width, height = float(g.width), float(g.height)
+    mesh_pos, tri = grid_mesh(width, height, *map(int, g.cells))
     reference = np.stack([mesh_pos[:, 0], np.zeros(len(mesh_pos)), mesh_pos[:, 1]], axis=1)
     return ClothModel(
         mesh_pos,
         tri,
         reference,
         pinned=mesh_pos[:, 0] == 0.0,
-        areal_density=positive(mat, "areal_density", "data.material"),
-        stretch_stiffness=positive(mat, "stretch_stiffness", "data.material"),
-        poisson=poisson,
-        bending_stiffness=non_negative(mat, "bending_stiffness", "data.material"),
+        areal_density=float(mat.areal_density),
+        stretch_stiffness=float(mat.stretch_stiffness),
+        poisson=float(mat.poisson),
+        bending_stiffness=float(mat.bending_stiffness),
     )
 
 
@@ -86,22 +132,18 @@ def setup(data: Any) -> ClothSetup:
 def _setup(data: Any) -> ClothSetup:
     model = build_model(data)
     solver = data.solver
-    dt = positive(data, "dt", "data")
-    alpha = non_negative(data.damping, "mass", "data.damping")
-    beta = non_negative(data.damping, "stiffness", "data.damping")
-    gravity = _vector(data.get("gravity"), "data.gravity")
+    dt = float(data.dt)
+    alpha, beta = float(data.damping.mass), float(data.damping.stiffness)
+    gravity = np.array([float(v) for v in data.gravity])
     air = Air(
-        density=non_negative(data.air, "density", "data.air"),
-        normal_drag=non_negative(data.air, "normal_drag", "data.air"),
-        tangential_drag=non_negative(data.air, "tangential_drag", "data.air"),
+        density=float(data.air.density),
+        normal_drag=float(data.air.normal_drag),
+        tangential_drag=float(data.air.tangential_drag),
     )
-    omega = highest_frequency(model, positive(solver, "fd_step", "data.solver"))
+    omega = highest_frequency(model, float(solver.fd_step))
     limit = stable_step(np.array([omega]), alpha, beta)
-    requested = None if solver.substep == "auto" else positive(solver, "substep", "data.solver")
-    courant = positive(solver, "courant", "data.solver")
-    if courant > 1:
-        raise ConfigError(f"data.solver.courant={courant} must be at most 1 (a fraction of the stable limit)")
-    substeps = choose_substep(dt, limit, courant, requested, "data.solver.substep")
+    requested = None if solver.substep == "auto" else float(solver.substep)
+    substeps = choose_substep(dt, limit, float(solver.courant), requested, "data.solver.substep")
     stepper = CentralDifference(model, dt / substeps, alpha, beta)
     return ClothSetup(model, stepper, substeps, dt, gravity, model.body_force(gravity), air, omega, limit)
 
@@ -114,11 +156,11 @@ def sample_wind(data: Any, seed: int, first: int, count: int, steps: int) -> np.
     Each trajectory draws from its own generator seeded by (seed, index), so a data
     set does not depend on how trajectories are batched."""
     cfg = data.wind
-    low, high = span(cfg, "speed", "data.wind")
-    spread = math.radians(non_negative(cfg, "spread", "data.wind"))
-    intensity = non_negative(cfg, "gust_intensity", "data.wind")
-    tau = positive(cfg, "gust_time", "data.wind")
-    ramp_time = non_negative(cfg, "ramp", "data.wind")
+    low, high = cfg.speed
+    spread = math.radians(float(cfg.spread))
+    intensity = float(cfg.gust_intensity)
+    tau = float(cfg.gust_time)
+    ramp_time = float(cfg.ramp)
     dt = float(data.dt)
     t = np.arange(steps) * dt
     ramp = 0.5 * (1.0 - np.cos(np.pi * np.clip(t / ramp_time, 0.0, 1.0))) if ramp_time > 0 else np.ones(steps)
@@ -152,9 +194,9 @@ def check_drag(cloth: ClothSetup, wind: np.ndarray) -> None:
 
 def plan_split(data: Any, split: str) -> SplitPlan:
     """How to generate one split; integration happens lazily, chunk by chunk."""
+    check(Data, data, "data")
     size = split_size(data, split)
     cloth = setup(data)
-    sample_wind(data, size.seed, 0, 1, 2)  # check data.wind before the file is opened
     model = cloth.model
 
     def chunks() -> Iterator[tuple[int, dict[str, np.ndarray]]]:
@@ -236,13 +278,3 @@ def solve_seconds(data: Any, split: str, steps: int) -> float:
     """Wall time of the solver integrating a split's trajectories for ``steps`` steps,
     batched as in generation; setup (the highest frequency) is not counted."""
     return plan_split(OmegaConf.merge(data, {"steps": steps}), split).solve_seconds()
-
-
-def _vector(value: Any, label: str) -> np.ndarray:
-    try:
-        vec = np.array([float(v) for v in value])
-    except (TypeError, ValueError):
-        vec = np.array([])
-    if vec.shape != (3,) or not np.isfinite(vec).all():
-        raise ConfigError(f"{label}={value!r} must be a world vector of three numbers")
-    return vec

@@ -25,12 +25,14 @@ from pathlib import Path
 from typing import Any, Iterator
 
 import numpy as np
+from pydantic import PositiveInt
 
-from src.common.checks import positive_value
 from src.common.errors import ConfigError, DataError
+from src.common.schema import Group, check
 from src.data.h5 import Schema, SplitPlan
 from src.data.tfrecord import Feature, decode, index_records, read_payload
 from src.scenes.mesh_fields import MESH_SCHEMA
+from src.scenes.schema import Steps
 
 # Bump when the conversion's output for unchanged source files changes: cached data is keyed on it.
 VERSION = 1
@@ -50,6 +52,17 @@ FIELDS = {
 }
 DTYPES = ("float16", "float32", "float64", "int8", "int16", "int32", "int64", "uint8", "uint16", "uint32", "uint64")
 NEEDS_SOURCE = "data=flag_simple needs data.source_dir=<folder with meta.json and the .tfrecord files>"
+
+
+class FileSplit(Group):
+    file: str
+    trajectories: PositiveInt | None  # null: every record in the file
+
+
+class Data(Group):
+    source_dir: str | None  # refused with its own message when missing (``source_dir``)
+    steps: Steps | None  # null: meta.json's trajectory_length
+    splits: dict[str, FileSplit]
 
 
 def source_dir(data: Any) -> Path:
@@ -202,6 +215,7 @@ def read_record(path: Path, index: int, payload: bytes, meta: dict[str, Any], st
 
 def plan_split(data: Any, split: str) -> SplitPlan:
     """Convert one split lazily, a trajectory per chunk; its first record gives the mesh."""
+    check(Data, data, "data")
     path = split_file(data, split)
     meta = read_meta(source_dir(data))
     spans = index_records(path)
@@ -209,13 +223,11 @@ def plan_split(data: Any, split: str) -> SplitPlan:
         raise DataError(f"{path}: no records")
     spec = data.splits[split]
     label = f"data.splits.{split}.trajectories"
-    n_traj = len(spans) if spec.trajectories is None else int(positive_value(spec.trajectories, label, integer=True))
+    n_traj = len(spans) if spec.trajectories is None else int(spec.trajectories)
     if n_traj > len(spans):
         raise ConfigError(f"{label}={n_traj}, but {path} holds {len(spans)} records")
     length = int(meta["trajectory_length"])
-    steps = length if data.steps is None else int(positive_value(data.steps, "data.steps", integer=True))
-    if steps < 3:
-        raise ConfigError(f"data.steps={steps} must be at least 3 (two history steps and a target)")
+    steps = length if data.steps is None else int(data.steps)
     if steps > length:
         raise ConfigError(f"data.steps={steps} exceeds trajectory_length={length} in {path.parent / 'meta.json'}")
     dt = float(meta["dt"])

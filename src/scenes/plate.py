@@ -12,19 +12,21 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any, Iterator
+from typing import Annotated, Any, Iterator, Literal
 
 import numpy as np
 from omegaconf import OmegaConf
+from pydantic import Field, PositiveFloat, PositiveInt
 
-from src.common.checks import one_of, positive, span, within
 from src.common.errors import ConfigError
+from src.common.schema import Group, Span, check
 from src.data.h5 import Schema, SplitPlan
 from src.physics.explicit import CentralDifference, energy_balance_error, simulate
 from src.physics.memory import keep_freed_memory
 from src.physics.modal import choose_substep, highest_frequency
 from src.physics.shell import DOFS, NODE_CLAMPED, NODE_NORMAL, ShellModel, rectangle_mesh
 from src.scenes.mesh_fields import MESH_SCHEMA
+from src.scenes.schema import Split, StructureData
 from src.scenes.structure import StructureSetup, cached_setup, response, split_size, structure_setup
 
 # Bump when the solver's output for an unchanged config changes: cached data is keyed on it.
@@ -43,15 +45,59 @@ SCHEMA: Schema = {
 CLAMPS = {"x_min": (0, False), "x_max": (0, True), "y_min": (1, False), "y_max": (1, True), "none": None}
 
 
+PoissonRatio = Annotated[float, Field(ge=0, lt=0.5)]  # 0.5: incompressible, no plane-stress shell
+
+
+class Geometry(Group):
+    length: PositiveFloat  # m, along x
+    width: PositiveFloat  # m, along y
+    thickness: PositiveFloat  # m
+
+
+class Mesh(Group):
+    length_divisions: PositiveInt
+    width_divisions: PositiveInt
+
+
+class Supports(Group):
+    clamped_edge: Literal[tuple(CLAMPS)]  # type: ignore[valid-type]
+
+
+class Material(Group):
+    youngs_modulus: PositiveFloat
+    poissons_ratio: PoissonRatio
+    density: PositiveFloat
+
+
+class WhiteNoise(Group):
+    dofs: Annotated[list[Literal[DOFS]], Field(min_length=1)]  # type: ignore[valid-type]
+    force_std: Span  # N per node and direction
+
+
+class Loads(Group):
+    white_noise: WhiteNoise
+
+
+class PlateSplit(Split):
+    load: Literal["white_noise"]
+
+
+class Data(StructureData):
+    geometry: Geometry
+    mesh: Mesh
+    supports: Supports
+    material: Material
+    loads: Loads
+    splits: dict[str, PlateSplit]
+
+
 def build_model(data: Any) -> ShellModel:
+    check(Data, data, "data")
     keep_freed_memory(bool(data.solver.get("keep_freed_memory")))  # the opt-in: process-wide
     g, mesh, mat = data.geometry, data.mesh, data.material
-    length, width = positive(g, "length", "data.geometry"), positive(g, "width", "data.geometry")
-    nx = positive(mesh, "length_divisions", "data.mesh", integer=True)
-    ny = positive(mesh, "width_divisions", "data.mesh", integer=True)
-    nu = within(mat, "poissons_ratio", "data.material", 0.5)
-    pos, cells = rectangle_mesh(length, width, nx, ny)
-    clamp = CLAMPS[one_of(data.supports.clamped_edge, CLAMPS, "data.supports.clamped_edge")]
+    length, width = float(g.length), float(g.width)
+    pos, cells = rectangle_mesh(length, width, int(mesh.length_divisions), int(mesh.width_divisions))
+    clamp = CLAMPS[data.supports.clamped_edge]
     clamped = np.zeros(pos.shape[0], dtype=bool)
     if clamp is not None:
         axis, high = clamp
@@ -60,10 +106,10 @@ def build_model(data: Any) -> ShellModel:
     return ShellModel(
         pos,
         cells,
-        thickness=positive(g, "thickness", "data.geometry"),
-        youngs_modulus=positive(mat, "youngs_modulus", "data.material"),
-        poissons_ratio=float(nu),
-        density=positive(mat, "density", "data.material"),
+        thickness=float(g.thickness),
+        youngs_modulus=float(mat.youngs_modulus),
+        poissons_ratio=float(mat.poissons_ratio),
+        density=float(mat.density),
         clamped=clamped,
     )
 
@@ -88,12 +134,9 @@ def sample_loads(
     on every free node in the listed directions, one std per trajectory drawn
     log-uniformly. Each trajectory has its own generator seeded by (seed, index), so a
     data set does not depend on how trajectories are batched."""
-    where = "data.loads.white_noise"
     cfg = data.loads.white_noise
-    dofs = [DOFS.index(one_of(d, DOFS, f"{where}.dofs")) for d in cfg.dofs]
-    if not dofs:
-        raise ConfigError(f"{where}.dofs is empty; list some of {', '.join(DOFS)}")
-    low, high = span(cfg, "force_std", where)
+    dofs = [DOFS.index(d) for d in cfg.dofs]
+    low, high = cfg.force_std
     mask = np.zeros((model.n_nodes, 3))
     mask[:, dofs] = 1.0
     mask *= ~model.fixed
@@ -108,8 +151,9 @@ def sample_loads(
 
 def plan_split(data: Any, split: str) -> SplitPlan:
     """How to generate one split; integration happens lazily, chunk by chunk."""
+    check(Data, data, "data")
     size = split_size(data, split)
-    load_kind = one_of(data.splits[split].load, ("white_noise",), f"data.splits.{split}.load")
+    load_kind = str(data.splits[split].load)
     plate = setup(data)
     model = plate.model
     sample_loads(data, size.seed, 0, 1, 2, model)  # check data.loads before the file is opened
@@ -191,9 +235,9 @@ def substep_cost(data: Any, batch: int, timed: int) -> tuple[float, int]:
     and the substeps per data step at the undamped stable limit. Matrix-free, for meshes
     too large to make data on in a benchmark's time."""
     model = build_model(data)
-    dt = positive(data, "dt", "data")
-    omega = highest_frequency(model, positive(data.solver, "fd_step", "data.solver"))
-    substeps = choose_substep(dt, 2.0 / omega, positive(data.solver, "courant", "data.solver"), None)
+    dt = float(data.dt)
+    omega = highest_frequency(model, float(data.solver.fd_step))
+    substeps = choose_substep(dt, 2.0 / omega, float(data.solver.courant), None)
     stepper = CentralDifference(model, dt / substeps, 1.0)  # the damping's value does not change the cost
     rest = np.zeros((batch, *model.mass.shape))
     begin = time.perf_counter()

@@ -14,7 +14,6 @@ from typing import Any, Callable, TypeVar
 import numpy as np
 from omegaconf import OmegaConf
 
-from src.common.checks import non_negative, non_negative_value, one_of, positive
 from src.common.errors import ConfigError
 from src.physics.explicit import CentralDifference, Record, relax_to_equilibrium, simulate
 from src.physics.modal import choose_substep, natural_frequencies, rayleigh_coefficients, stable_step
@@ -37,15 +36,9 @@ class SplitSize:
 
 
 def split_size(data: Any, split: str) -> SplitSize:
-    """The checked sizes of ``data.splits[split]``."""
+    """The sizes of ``data.splits[split]``, which the scene's ``Data`` has checked."""
     spec = data.splits[split]
-    trajectories = positive(spec, "trajectories", f"data.splits.{split}", integer=True)
-    steps = positive(data, "steps", "data", integer=True)
-    if steps < 3:
-        raise ConfigError(f"data.steps={steps} must be at least 3 (two history steps and a target)")
-    batch = positive(data.solver, "batch", "data.solver", integer=True)
-    seed = non_negative_value(spec.get("seed"), f"data.splits.{split}.seed", integer=True)
-    return SplitSize(trajectories, steps, batch, seed)
+    return SplitSize(int(spec.trajectories), int(data.steps), int(data.solver.batch), int(spec.seed))
 
 
 def cached_setup(data: Any, make: Callable[[Any], Setup], size_keys: tuple[str, ...] = ()) -> Setup:
@@ -79,19 +72,18 @@ def structure_setup(data: Any, model: Any, what: str) -> StructureSetup:
     """Damping, stable substep and static equilibrium under gravity of ``model`` (the
     ``what`` of ``data``, named in errors)."""
     solver = data.solver
-    dt = positive(data, "dt", "data")
+    dt = float(data.dt)
     reference = model.initial_state(1)
-    fd_step = positive(solver, "fd_step", "data.solver")
+    fd_step = float(solver.fd_step)
     omega = natural_frequencies(model, np.zeros(model.mass.shape), reference, fd_step)
     if omega[0] <= 0:
         raise ConfigError(f"data.supports leave the {what} free to move as a rigid body")
     alpha, beta = damping_coefficients(data.damping, omega)
-    requested = None if solver.substep == "auto" else positive(solver, "substep", "data.solver")
-    courant = positive(solver, "courant", "data.solver")
+    requested = None if solver.substep == "auto" else float(solver.substep)
     limit = stable_step(omega, alpha, beta)
-    substeps = choose_substep(dt, limit, courant, requested, "data.solver.substep")
+    substeps = choose_substep(dt, limit, float(solver.courant), requested, "data.solver.substep")
     h = dt / substeps
-    gravity = model.body_force(non_negative(data, "gravity", "data"))
+    gravity = model.body_force(float(data.gravity))
     stepper = CentralDifference(model, h, alpha, beta)
 
     eq = solver.equilibrium
@@ -102,9 +94,9 @@ def structure_setup(data: Any, model: Any, what: str) -> StructureSetup:
             relax,
             reference,
             gravity,
-            ramp_steps=int(positive(eq, "ramp_periods", "data.solver.equilibrium") * period / h),
-            tolerance=positive(eq, "tolerance", "data.solver.equilibrium"),
-            max_steps=int(positive(eq, "max_periods", "data.solver.equilibrium") * period / h),
+            ramp_steps=int(eq.ramp_periods * period / h),
+            tolerance=float(eq.tolerance),
+            max_steps=int(eq.max_periods * period / h),
         )
     else:
         q_eq, state_eq = np.zeros((1, *model.mass.shape)), reference
@@ -116,13 +108,12 @@ def damping_coefficients(cfg: Any, omega: np.ndarray) -> tuple[float, float]:
     the ratio at both listed modes (1-based, in the ascending frequencies of the
     linearised structure); ``mass`` gives it at the first listed mode with beta = 0, so
     higher modes are almost undamped."""
-    ratio = non_negative(cfg, "ratio", "data.damping")
-    kind = one_of(cfg.kind, ("rayleigh", "mass"), "data.damping.kind")
+    ratio = float(cfg.ratio)
     modes = list(cfg.modes)
-    if len(modes) != 2 or not all(isinstance(m, int) and 1 <= m <= omega.size for m in modes) or modes[0] >= modes[1]:
+    if not all(1 <= m <= omega.size for m in modes) or modes[0] >= modes[1]:
         raise ConfigError(f"data.damping.modes={modes} must be two increasing mode numbers in 1..{omega.size}")
     wi, wj = omega[modes[0] - 1], omega[modes[1] - 1]
-    if kind == "mass":
+    if cfg.kind == "mass":
         return 2.0 * ratio * wi, 0.0
     return rayleigh_coefficients(ratio, wi, wj)
 
