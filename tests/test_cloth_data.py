@@ -116,3 +116,20 @@ def test_generate_command_makes_the_tiny_splits_and_reports_errors_in_one_line(t
     bad = subprocess.run([*base, "data.solver.substep=0.002"], cwd=ROOT, capture_output=True, text=True)
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1
     assert "error: data.solver.substep=0.002 s is above the stable limit" in bad.stderr
+
+
+def test_a_diverging_integration_is_one_solver_error_without_numpy_warnings(tiny_cloth):
+    import warnings
+
+    from src.common.errors import SolverError
+    from src.physics.cloth import simulate
+    from src.physics.explicit import CentralDifference
+    from src.scenes.cloth import setup
+
+    cloth = setup(tiny_cloth().data)
+    unstable = CentralDifference(cloth.model, 4.0 * cloth.limit, cloth.stepper.alpha, cloth.stepper.beta)
+    wind = np.full((1, 40, 3), [5.0, 0.0, 0.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a RuntimeWarning from the blow-up would end the test here
+        with pytest.raises(SolverError, match="cloth integration diverged at step"):
+            simulate(unstable, wind, cloth.gravity_force, cloth.air, 1)

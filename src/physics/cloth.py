@@ -263,6 +263,8 @@ def drag_rate(air: Air, wind_speed: float, areal_density: float) -> float:
     return air.density * max(air.normal_drag, air.tangential_drag) * 2.0 * wind_speed / (3.0 * areal_density)
 
 
+# a blow-up is one SolverError, raised once a data step's state is not finite: no numpy warnings first
+@np.errstate(over="ignore", invalid="ignore", divide="ignore")
 def simulate(
     stepper: CentralDifference,
     wind: np.ndarray,
