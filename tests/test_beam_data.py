@@ -276,3 +276,21 @@ def test_command_line_errors_name_the_culprit(tmp_path, args, message):
     assert message in done.stderr.strip().splitlines()[0] or message in done.stderr
     if message.startswith("error:"):
         assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1
+
+
+def test_a_diverging_integration_is_one_solver_error_without_numpy_warnings(tiny_beam):
+    import dataclasses
+    import warnings
+
+    from src.common.errors import SolverError
+    from src.physics.explicit import CentralDifference
+    from src.scenes.beam import setup
+    from src.scenes.structure import response
+
+    beam = setup(tiny_beam().data)
+    too_long = 8.0 * beam.dt / beam.substeps  # far above the stable substep
+    unstable = dataclasses.replace(beam, stepper=CentralDifference(beam.model, too_long, beam.stepper.alpha))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a RuntimeWarning from the blow-up would end the test here
+        with pytest.raises(SolverError, match="diverged at step"):
+            response(unstable, np.zeros((1, 200, beam.model.n_nodes, 3)))

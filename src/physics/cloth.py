@@ -322,8 +322,9 @@ def simulate(
             if track_energy:
                 work += step_work
             q, v_before, v, history = q_next, v, v_next, (f_int, history[0])
-        if not np.isfinite(q).all():
-            bad = np.flatnonzero(~np.isfinite(q).reshape(batch, -1).all(axis=1))
+        finite = np.stack([np.isfinite(x).reshape(batch, -1).all(axis=1) for x in (q, vel[:, n], acc[:, n])])
+        if not finite.all():  # the state, or its record in out_dtype (float32 overflows long before float64)
+            bad = np.flatnonzero(~finite.all(axis=0))
             raise SolverError(
                 f"cloth integration diverged at step {n} in trajectories {bad.tolist()[:8]}: "
                 "the substep is above the stable limit for this state"

@@ -68,6 +68,8 @@ class CentralDifference:
         return q + self.h * v_next, v_next, f_int, f_damp, elem, state
 
 
+# a blow-up is one SolverError, raised once a sample's state is not finite: no numpy warnings first
+@np.errstate(over="ignore", invalid="ignore", divide="ignore")
 def simulate(
     stepper: CentralDifference,
     q0: np.ndarray,
@@ -124,8 +126,10 @@ def simulate(
                 for k in work:
                     work[k] += step_work[k]
             q, v, history = q_next, v_next, (f_int, history[0])
-        if not np.isfinite(q).all():
-            bad = np.flatnonzero(~np.isfinite(q).reshape(batch, -1).all(axis=1))
+        records = (q, vel[:, n], acc[:, n], elem_out[:, n])
+        finite = np.stack([np.isfinite(x).reshape(batch, -1).all(axis=1) for x in records])
+        if not finite.all():  # the state, or its record in out_dtype (float32 overflows long before float64)
+            bad = np.flatnonzero(~finite.all(axis=0))
             raise SolverError(
                 f"integration diverged at step {n} in trajectories {bad.tolist()[:8]}: "
                 "the substep is above the stable limit for this state"
