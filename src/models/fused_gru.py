@@ -106,7 +106,6 @@ def _build(hidden: int) -> Path:
     folder = kernel_folder()
     target = folder / f"fused_gru_{hidden}_{key}.so"
     if not target.exists():
-        folder.mkdir(parents=True, exist_ok=True)
         partial = folder / f".{target.name}.{os.getpid()}"  # renamed whole: parallel builds never see half a file
         built = subprocess.run([compiler, *flags, str(SOURCE), "-o", str(partial)], capture_output=True, text=True)
         if built.returncode != 0:

@@ -37,8 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from src.common.errors import SolverError
-from src.physics.explicit import CentralDifference
+from src.physics.explicit import CentralDifference, check_finite
 
 DOFS = ("x", "y", "z")
 NORMAL, HANDLE = 0, 3  # MeshGraphNets node types
@@ -263,7 +262,7 @@ def drag_rate(air: Air, wind_speed: float, areal_density: float) -> float:
     return air.density * max(air.normal_drag, air.tangential_drag) * 2.0 * wind_speed / (3.0 * areal_density)
 
 
-# a blow-up is one SolverError, raised once a data step's state is not finite: no numpy warnings first
+# a blow-up is one SolverError (check_finite after every data step): no numpy warnings first
 @np.errstate(over="ignore", invalid="ignore", divide="ignore")
 def simulate(
     stepper: CentralDifference,
@@ -322,13 +321,7 @@ def simulate(
             if track_energy:
                 work += step_work
             q, v_before, v, history = q_next, v, v_next, (f_int, history[0])
-        finite = np.stack([np.isfinite(x).reshape(batch, -1).all(axis=1) for x in (q, vel[:, n], acc[:, n])])
-        if not finite.all():  # the state, or its record in out_dtype (float32 overflows long before float64)
-            bad = np.flatnonzero(~finite.all(axis=0))
-            raise SolverError(
-                f"cloth integration diverged at step {n} in trajectories {bad.tolist()[:8]}: "
-                "the substep is above the stable limit for this state"
-            )
+        check_finite("cloth integration", n, q, vel[:, n], acc[:, n])
     return ClothRecord(disp, vel, acc, energy)
 
 

@@ -68,7 +68,18 @@ class CentralDifference:
         return q + self.h * v_next, v_next, f_int, f_damp, elem, state
 
 
-# a blow-up is one SolverError, raised once a sample's state is not finite: no numpy warnings first
+def check_finite(what: str, step: int, *records: np.ndarray) -> None:
+    """A SolverError naming the trajectories (the first axis) whose state or records at
+    ``step`` are not finite: the records too, as float32 overflows long before float64."""
+    finite = np.stack([np.isfinite(x).reshape(x.shape[0], -1).all(axis=1) for x in records]).all(axis=0)
+    if not finite.all():
+        raise SolverError(
+            f"{what} diverged at step {step} in trajectories {np.flatnonzero(~finite).tolist()[:8]}: "
+            "the substep is above the stable limit for this state"
+        )
+
+
+# a blow-up is one SolverError (check_finite after every sample): no numpy warnings first
 @np.errstate(over="ignore", invalid="ignore", divide="ignore")
 def simulate(
     stepper: CentralDifference,
@@ -126,14 +137,7 @@ def simulate(
                 for k in work:
                     work[k] += step_work[k]
             q, v, history = q_next, v_next, (f_int, history[0])
-        records = (q, vel[:, n], acc[:, n], elem_out[:, n])
-        finite = np.stack([np.isfinite(x).reshape(batch, -1).all(axis=1) for x in records])
-        if not finite.all():  # the state, or its record in out_dtype (float32 overflows long before float64)
-            bad = np.flatnonzero(~finite.all(axis=0))
-            raise SolverError(
-                f"integration diverged at step {n} in trajectories {bad.tolist()[:8]}: "
-                "the substep is above the stable limit for this state"
-            )
+        check_finite("integration", n, q, vel[:, n], acc[:, n], elem_out[:, n])
     return Record(disp, vel, acc, elem_out, state, energy)
 
 
