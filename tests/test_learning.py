@@ -4,6 +4,8 @@ enough to roll it out far better than the zero-acceleration predictor."""
 
 from __future__ import annotations
 
+import dataclasses
+import importlib.util
 from types import SimpleNamespace
 
 import lightning as L
@@ -11,6 +13,7 @@ import pytest
 import torch
 
 from src.common.errors import ConfigError
+from src.common.provenance import ROOT
 from src.data.datamodule import TrajectoryDataModule, WindowDataset
 from src.graphs import graph_module
 from src.harness.build import build_module
@@ -273,3 +276,27 @@ def test_validation_scores_the_weights_a_callback_puts_in_place(data_dir):
     zeroed = validated(module, [])
     assert swapped["val/rollout_rmse"] == pytest.approx(zeroed["val/rollout_rmse"], rel=1e-6)
     assert swapped["val/loss"] == pytest.approx(zeroed["val/loss"], rel=1e-6)
+
+
+def _study(name: str):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "docs" / "studies" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_recorded_hidden_rollout_swaps_only_the_hidden_state(data_dir):
+    """docs/studies/hidden_feedback.py: fed a history that is the model's own rollout, the
+    rollout with the "recorded" hidden state is the closed loop itself; on the data, a
+    recurrent model's two rollouts differ (the hidden state is really replaced)."""
+    study = _study("hidden_feedback")
+    dm, module, _ = tiny_module(data_dir, "elastic_beam", "piers")
+    test, steps = dm.trajectories("test"), 8
+    closed, _ = rollout(module, test, start=study.START, steps=steps)
+    own = test.displacement.clone()
+    own[:, study.START + 1 : study.START + 1 + steps] = closed
+    with torch.inference_mode():
+        same = study.recorded_hidden_rollout(module, dataclasses.replace(test, displacement=own), steps)
+        other = study.recorded_hidden_rollout(module, test, steps)
+    torch.testing.assert_close(same, closed, rtol=1e-6, atol=1e-9)
+    assert (other - closed).abs().max() > 1e-6
