@@ -448,6 +448,18 @@ def growth_exponent(nodes: pd.Series, cost: pd.Series) -> float:
 
 
 IMPLEMENTATIONS = ("ours", "plain", "pyg")  # our networks, and their peers (src/peers/)
+# Piers also runs with its GRU on the other path than the config's (``model.net.fused_gru``):
+# whether the fused kernel should be on for a scene is read off this row.
+OTHER_GRU_PATH = {True: "ours_unfused", False: "ours_fused"}
+
+
+def gru_paths(net) -> dict[str, bool]:
+    """The implementations of ``net`` by its GRU path: ours as configured and, for a
+    network with an ``EdgeGRU``, ours on the other path."""
+    gru = getattr(net, "gru", None)
+    if gru is None:
+        return {"ours": False}
+    return {"ours": gru.fused, OTHER_GRU_PATH[gru.fused]: not gru.fused}
 
 
 def peak_memory_bytes(run) -> int:
@@ -486,20 +498,26 @@ def bench_peers(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
     rows = []
     for model in options.models:
         cfg, dm, module = untrained_model([f"model={model}", "data=elastic_beam"], overrides, device)
-        nets = {"ours": module.net, **{kind: peer_of(module, kind) for kind in IMPLEMENTATIONS[1:]}}
+        fused = gru_paths(module.net)
+        nets = {**{name: module.net for name in fused}, **{kind: peer_of(module, kind) for kind in IMPLEMENTATIONS[1:]}}
         optimisers = {name: torch.optim.Adam(net.parameters(), lr=1e-4) for name, net in nets.items()}
         batch = {k: v.to(device) for k, v in next(iter(dm.train_dataloader())).items()}
         windows = rollout_windows(dm.trajectories("test"), [2], options.steps).to(device)
 
-        def train(name: str) -> None:
+        def use(name: str) -> None:
             module.net = nets[name]
+            if name in fused and hasattr(module.net, "gru"):
+                module.net.gru.fused = fused[name]
+
+        def train(name: str) -> None:
+            use(name)
             loss = module.window_loss(batch, train=True)["loss"]
             optimisers[name].zero_grad()
             loss.backward()
             optimisers[name].step()
 
         def roll(name: str) -> None:
-            module.net = nets[name]
+            use(name)
             rollout(module, windows, start=2, steps=options.steps)
 
         for task, fn, per in (("train", train, 1), ("rollout", roll, options.steps * windows.displacement.shape[0])):

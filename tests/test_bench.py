@@ -174,7 +174,8 @@ def test_peers_benchmark_sets_our_networks_beside_plain_pytorch_and_pyg(tmp_path
     done = bench(out, "peers", "scale=tiny", "--repeats", "2", "--steps", "3", f"paths.data_dir={tmp_path / 'data'}")
     rows = pd.read_csv(out / "bench" / "peers.csv")
     assert sorted(set(zip(rows.model, rows.task, rows.implementation))) == sorted(
-        (m, t, i) for m in ("baseline1", "piers") for t in ("rollout", "train") for i in ("ours", "plain", "pyg"))
+        [(m, t, i) for m in ("baseline1", "piers") for t in ("rollout", "train") for i in ("ours", "plain", "pyg")]
+        + [("piers", t, "ours_unfused") for t in ("rollout", "train")])  # Piers' GRU off the fused kernel too
     assert (rows.seconds > 0).all() and (rows.spread >= 0).all() and (rows.rounds == 2).all()
     assert (rows[rows.implementation == "ours"].ratio_to_ours == 1).all()
     ours = rows[rows.implementation == "ours"].set_index(["model", "task"]).seconds
@@ -210,7 +211,8 @@ def test_time_to_quality_is_the_first_validation_at_or_below_the_fraction():
 
 @pytest.mark.parametrize("model, rollout_verdict", [("baseline1", "meets 1 x"), ("piers", "misses 1.5 x")])
 def test_the_summary_says_whether_ours_is_at_least_as_fast_as_the_fastest_peer(tmp_path, model, rollout_verdict):
-    """Every model must be at least as fast as its fastest peer; Piers 1.5 x faster."""
+    """Every model must be at least as fast as its fastest peer; Piers 1.5 x faster. Our
+    network on its other GRU path is no peer: however fast, it does not move the verdict."""
     from src.reports.bench import write_bench_summary
 
     bench_dir = tmp_path / "bench"
@@ -219,10 +221,10 @@ def test_the_summary_says_whether_ours_is_at_least_as_fast_as_the_fastest_peer(t
            "spread": 0.0, "peak_mb": 1.0, "date": "today"}
     rows = [{**key, "task": task, "implementation": name, "seconds": ratio, "ratio_to_ours": ratio}
             for task, peers in (("train", (1.4, 0.8)), ("rollout", (1.2, 3.0)))
-            for name, ratio in zip(("ours", "plain", "pyg"), (1.0, *peers))]
+            for name, ratio in zip(("ours", "plain", "pyg", "ours_unfused"), (1.0, *peers, 0.1))]
     pd.DataFrame(rows).to_csv(bench_dir / "peers.csv", index=False)
     summary = write_bench_summary(bench_dir).read_text()
-    ours = [line for line in summary.splitlines() if "| ours" in line]
+    ours = [line for line in summary.splitlines() if "| ours " in line]
     assert "misses" in ours[0] and rollout_verdict in ours[1]  # train: pyg is faster; rollout: 1.2 x the fastest
 
 

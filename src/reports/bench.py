@@ -110,7 +110,8 @@ def write_bench_summary(bench_dir: Path) -> Path:
             "Per-size rows: scaling.csv; plots: scaling_<scene>.png (scaling_<scene>_<GPU>.png on a GPU)."])
     if "peers" in read:
         p = read["peers"]
-        slowest = p[p.implementation != "ours"].groupby(["scene", "model", "task", "device"]).ratio_to_ours.min()
+        # the peers only: our network on its other GRU path is not one
+        slowest = p[~p.implementation.str.startswith("ours")].groupby(["scene", "model", "task", "device"]).ratio_to_ours.min()
         def goal(model: str) -> float:  # Piers has a target of its own, every model the general one
             return float(targets.peer_ratio.get(model, targets.peer_ratio.any))
 
@@ -123,7 +124,8 @@ def write_bench_summary(bench_dir: Path) -> Path:
                 "ratio_to_ours", "target", "date"]
         lines += _section("Against the same networks elsewhere (`peers`)", p, cols, [
             "The same weights in plain eager PyTorch and in PyTorch Geometric (src/peers/), timed in turns with "
-            "ours; ratio_to_ours: a peer's time over ours (above 1: ours is faster); target: the fastest peer's "
+            "ours and with ours on the other GRU path (ours_unfused: the fused kernel off, model.net.fused_gru); "
+            "ratio_to_ours: a peer's time over ours (above 1: ours is faster); target: the fastest peer's "
             "ratio, at least the target."])
     if "quality" in read:
         q = read["quality"]
