@@ -453,12 +453,12 @@ IMPLEMENTATIONS = ("ours", "plain", "pyg")  # our networks, and their peers (src
 OTHER_GRU_PATH = {True: "ours_unfused", False: "ours_fused"}
 
 
-def gru_paths(net) -> dict[str, bool]:
-    """The implementations of ``net`` by its GRU path: ours as configured and, for a
-    network with an ``EdgeGRU``, ours on the other path."""
+def gru_paths(net) -> dict[str, bool | None]:
+    """The implementations of ``net`` by its GRU path (``fused``): ours as configured and,
+    for a network with an ``EdgeGRU``, ours on the other path; None: no GRU."""
     gru = getattr(net, "gru", None)
     if gru is None:
-        return {"ours": False}
+        return {"ours": None}
     return {"ours": gru.fused, OTHER_GRU_PATH[gru.fused]: not gru.fused}
 
 
@@ -506,7 +506,7 @@ def bench_peers(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
 
         def use(name: str) -> None:
             module.net = nets[name]
-            if name in fused and hasattr(module.net, "gru"):
+            if fused.get(name) is not None:
                 module.net.gru.fused = fused[name]
 
         def train(name: str) -> None:

@@ -20,9 +20,11 @@ import torch
 from omegaconf import OmegaConf
 
 from src.data.datamodule import TrajectoryDataModule
+from src.harness.run_folder import load_trained
 from src.kinematics import integrate
+from src.metrics import rmse
 from src.models.module import SimulatorModule
-from src.models.rollout import rollout
+from src.models.rollout import loads_at, rollout, start_hidden
 
 START = 2
 HORIZONS = (50, 100, 200, 400)
@@ -33,12 +35,11 @@ def recorded_hidden_rollout(module: SimulatorModule, data, steps: int) -> torch.
     """Own states, hidden state from the recorded history: ``(R, steps, N, D)``."""
     g, rec = module.graph, data.displacement
     d = rec[:, START - 2 : START + 1].clone()
-    force = None if data.internal_force is None else data.internal_force[:, START - 1]
-    hidden = module.initial_hidden(force, rec.shape[0])
+    hidden = start_hidden(module, data, START)
     out = []
     for k in range(steps):
         n = START + k
-        loads = None if data.external_force is None else data.external_force[:, n]
+        loads = loads_at(data, n)
         own, amplitude = module.step_inputs(d, loads)
         raw, _ = module.net.step(own, hidden)
         recorded, _ = module.step_inputs(rec[:, n - 2 : n + 1], loads)
@@ -58,7 +59,7 @@ def main() -> None:
     args = parser.parse_args()
     cfg = OmegaConf.load(args.run / "config.yaml")
     checkpoint = max((args.run / "checkpoints").glob(args.checkpoint))
-    module = SimulatorModule.load_from_checkpoint(checkpoint, map_location="cpu").eval()
+    module = load_trained(checkpoint)
     dm = TrajectoryDataModule(cfg.data, str(args.data), 1, 1, 1, eval_splits=["test"])
     dm.prepare_data()
     dm.setup()
@@ -69,7 +70,7 @@ def main() -> None:
     recorded = recorded_hidden_rollout(module, data, steps)
     print(f"{checkpoint.name}: rollout RMSE (m) from step {START}, own hidden state against the recorded history's")
     for h in HORIZONS:
-        errors = [float(((p[:, :h] - truth[:, :h]) ** 2).mean().sqrt()) for p in (closed, recorded)]
+        errors = [rmse(p[:, :h], truth[:, :h]) for p in (closed, recorded)]
         print(f"{h:4d} steps: closed loop {errors[0]:.4g}, recorded hidden {errors[1]:.4g}")
 
 

@@ -18,7 +18,7 @@ from pathlib import Path
 from omegaconf import OmegaConf
 
 from src.data.datamodule import TrajectoryDataModule
-from src.models.module import SimulatorModule
+from src.harness.run_folder import load_trained
 from src.models.rollout import one_step
 
 PARTS = 10
@@ -31,7 +31,7 @@ def main() -> None:
     args = parser.parse_args()
     cfg = OmegaConf.load(args.run / "config.yaml")
     checkpoint = max((args.run / "checkpoints").glob("step_*.ckpt"))
-    module = SimulatorModule.load_from_checkpoint(checkpoint, map_location="cpu").eval()
+    module = load_trained(checkpoint)
     dm = TrajectoryDataModule(cfg.data, str(args.data), 1, 1, 1, eval_splits=["test"])
     dm.prepare_data()
     dm.setup()

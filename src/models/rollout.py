@@ -57,11 +57,13 @@ def denormals_flushed():
         torch.set_flush_denormal(was_on)
 
 
-def _loads(data: Trajectories, steps) -> torch.Tensor | None:
+def loads_at(data: Trajectories, steps) -> torch.Tensor | None:
+    """The recorded loads at ``steps`` (an index or indices), or None for a scene without."""
     return None if data.external_force is None else data.external_force[:, steps]
 
 
-def _start_hidden(module, data: Trajectories, start: int) -> torch.Tensor:
+def start_hidden(module, data: Trajectories, start: int) -> torch.Tensor:
+    """The hidden state a rollout or teacher-forced pass from ``start`` begins with."""
     force = None if data.internal_force is None else data.internal_force[:, start - 1]
     return module.initial_hidden(force, data.displacement.shape[0])
 
@@ -92,10 +94,10 @@ def rollout(module, data: Trajectories, start: int, steps: int) -> Prediction:
     the hidden state at start-1."""
     g = module.graph
     d = data.displacement[:, start - 2 : start + 1].clone()
-    hidden = _start_hidden(module, data, start)
+    hidden = start_hidden(module, data, start)
     out, extras = [], {name: [] for name in module.targets}
     for k in progress(range(steps), "rollout"):
-        loads = _loads(data, start + k)
+        loads = loads_at(data, start + k)
         inputs, amplitude = module.step_inputs(d, loads)
         raw, hidden = module.net.step(inputs, hidden)
         accel, extra = module.split_outputs(raw, loads, amplitude)
@@ -119,12 +121,12 @@ def one_step(module, data: Trajectories, start: int = 2) -> Prediction:
     d = data.displacement
     steps = d.shape[1] - 1 - start
     chunk = max(1, graphs_per_block(module) // d.shape[0])
-    hidden = _start_hidden(module, data, start)
+    hidden = start_hidden(module, data, start)
     preds, extras = [], {name: [] for name in module.targets}
     for first in range(0, steps, chunk):
         n = torch.arange(start + first, start + min(first + chunk, steps))
         history = torch.stack([d[:, n - 2], d[:, n - 1], d[:, n]], dim=2)
-        loads = _loads(data, n)
+        loads = loads_at(data, n)
         inputs, amplitude = module.step_inputs(history, loads)
         raw, hidden = module.unroll(inputs, hidden)
         accel, extra = module.split_outputs(raw, loads, amplitude)

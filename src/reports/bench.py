@@ -111,7 +111,8 @@ def write_bench_summary(bench_dir: Path) -> Path:
     if "peers" in read:
         p = read["peers"]
         # the peers only: our network on its other GRU path is not one
-        slowest = p[~p.implementation.str.startswith("ours")].groupby(["scene", "model", "task", "device"]).ratio_to_ours.min()
+        peers = p[~p.implementation.str.startswith("ours")]
+        slowest = peers.groupby(["scene", "model", "task", "device"]).ratio_to_ours.min()
         def goal(model: str) -> float:  # Piers has a target of its own, every model the general one
             return float(targets.peer_ratio.get(model, targets.peer_ratio.any))
 
