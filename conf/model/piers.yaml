@@ -53,8 +53,8 @@ settings:
   beam:                                  # docs/learning_study.md
     hidden_size: 32                      # 6 bounded GRU channels are too narrow (1-step 0.33 -> 0.22 x)
     window: 50                           # 1000 in the paper (beam@paper): a 2-core budget
-    batch_size: 32
-    message_passing: 1                   # a wave crosses an element in ~10 steps: one hop per step keeps up
+    batch_size: 12                       # 32 with one hop costs the same: depth buys more (docs/learning_study.md)
+    message_passing: 2                   # one hop reaches every input an element's forces need, but not the depth
     noise_std: 0.03                      # none in the paper: at our budget the only cure for diverging rollouts
     loads_through_mass: true             # the network learns what M^-1 F(n) does not explain
     features:                            # Eq. 5-6 and u = (g, dt), Eq. 4, with Baseline I's node inputs:
