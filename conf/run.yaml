@@ -25,6 +25,9 @@ optimized_horizon: 100   # the rollout RMSE a sweeper minimises
 
 train:                   # merged with the scene's budget in scale/<scene>/<scale>.yaml
   nonfinite: stop        # a NaN/Inf loss or gradient: stop (naming step and batch) or skip the batch
+  val_starts: ${eval.starts}   # where the validation rollouts (train.val_horizon steps) start: the
+                         # test's starts, on the validation split, so the best checkpoint is
+                         # chosen on the states the test scores (docs/learning_study.md)
 
 eval:                    # merged with the scene's horizons in scale/<scene>/<scale>.yaml
   split: test            # the split rollouts are scored on (the beams also have `sine`, Sec. 5.2)

@@ -37,6 +37,7 @@ from src.common import provenance
 from src.common.atomic import write_text
 from src.common.errors import ConfigError
 from src.data.store import ensure_split
+from src.data.trajectories import FIRST_START
 from src.harness.cli import positive_int, user_errors
 from src.harness.config import CONFIG_ERRORS, compose, one_line
 from src.reports.bench import read_bench_csv, write_bench_summary
@@ -296,7 +297,6 @@ def bench_rollout(overrides: list[str], options: argparse.Namespace) -> pd.DataF
     integrating the same trajectories for the same steps, the two timed in turns (best of
     three each). Weights do not change the cost,
     so an untrained model with the scene's statistics is timed."""
-    from src.evaluate import rollout_windows
     from src.models.rollout import rollout
     from src.scenes import scene_module
 
@@ -304,12 +304,12 @@ def bench_rollout(overrides: list[str], options: argparse.Namespace) -> pd.DataF
     cfg, dm, module = untrained_model(["model=piers", "data=plate"], overrides, device)
     module.eval()
     horizon = max(int(h) for h in cfg.eval.horizons)
-    windows = rollout_windows(dm.trajectories("test"), [2], horizon).to(device)
+    windows = dm.trajectories("test").windows([FIRST_START], horizon).to(device)
     trajectories = windows.displacement.shape[0]
     solve = scene_module(cfg.data.scene).solve_seconds
     solver_seconds: list[float] = []  # the solver times its own integration, its setup left out
     seconds, _ = best_seconds(
-        lambda: rollout(module, windows, start=2, steps=horizon),
+        lambda: rollout(module, windows, start=FIRST_START, steps=horizon),
         lambda: solver_seconds.append(solve(cfg.data, "test", horizon + 3)),
     )
     solver = min(solver_seconds)
@@ -372,7 +372,6 @@ def bench_scaling(overrides: list[str], options: argparse.Namespace) -> pd.DataF
     substeps x the substeps its stable limit demands) and each model (a batched rollout
     and a training iteration on synthetic data of the mesh's size), with the growth
     exponent fitted over the sizes."""
-    from src.evaluate import rollout_windows
     from src.models.rollout import rollout
     from src.physics.transfer import parametric_coordinates
     from src.scenes import resized, scene_module
@@ -406,8 +405,9 @@ def bench_scaling(overrides: list[str], options: argparse.Namespace) -> pd.DataF
                 train = train_step_timing(module, dm, 1, options.repeats)
                 window_steps = train["batch"] * train["window"]
                 module.eval()
-                windows = rollout_windows(dm.trajectories("test"), [2], horizon).to(options.device)
-                [run] = best_seconds(lambda: rollout(module, windows, start=2, steps=horizon), repeats=options.repeats)
+                windows = dm.trajectories("test").windows([FIRST_START], horizon).to(options.device)
+                [run] = best_seconds(
+                    lambda: rollout(module, windows, start=FIRST_START, steps=horizon), repeats=options.repeats)
                 rows.append({
                     "method": model,
                     "nodes": nodes,
@@ -490,7 +490,6 @@ def bench_peers(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
     Adam on one batch) and a batched rollout step over the test windows, timed in turns
     (median and spread over the rounds) with the same sizes, batches and threads, and
     each one's peak memory."""
-    from src.evaluate import rollout_windows
     from src.models.rollout import rollout
     from src.peers import peer_of
 
@@ -502,7 +501,7 @@ def bench_peers(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
         nets = {**{name: module.net for name in fused}, **{kind: peer_of(module, kind) for kind in IMPLEMENTATIONS[1:]}}
         optimisers = {name: torch.optim.Adam(net.parameters(), lr=1e-4) for name, net in nets.items()}
         batch = {k: v.to(device) for k, v in next(iter(dm.train_dataloader())).items()}
-        windows = rollout_windows(dm.trajectories("test"), [2], options.steps).to(device)
+        windows = dm.trajectories("test").windows([FIRST_START], options.steps).to(device)
 
         def use(name: str) -> None:
             module.net = nets[name]
@@ -518,7 +517,7 @@ def bench_peers(overrides: list[str], options: argparse.Namespace) -> pd.DataFra
 
         def roll(name: str) -> None:
             use(name)
-            rollout(module, windows, start=2, steps=options.steps)
+            rollout(module, windows, start=FIRST_START, steps=options.steps)
 
         for task, fn, per in (("train", train, 1), ("rollout", roll, options.steps * windows.displacement.shape[0])):
             runs = {name: (lambda name=name: fn(name)) for name in nets}

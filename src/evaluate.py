@@ -15,18 +15,11 @@ from omegaconf import DictConfig
 from src.common.atomic import atomic_path
 from src.common.errors import ConfigError
 from src.common.schema import check
-from src.data.trajectories import Trajectories
+from src.data.trajectories import FIRST_START, Trajectories
 from src.harness.schema import Eval
 from src.metrics import divergence_step, rmse, rollout_rmse, zero_acceleration_one_step
 from src.models.rollout import one_step, rollout
 from src.scenes import scene_module
-
-
-def rollout_windows(data: Trajectories, starts: list[int], horizon: int) -> Trajectories:
-    """Every test trajectory cut at every start into a window beginning two steps
-    before it, stacked along the trajectory axis, so one batched rollout covers all."""
-
-    return data.map(lambda x: torch.cat([x[:, s - 2 : s + horizon + 1] for s in starts]))
 
 
 def check_eval(eval_cfg: DictConfig) -> tuple[list[int], list[int]]:
@@ -61,9 +54,9 @@ def evaluate(
     # must beat it to have learned anything about the dynamics.
     reference_one = rmse(zero_acceleration_one_step(d), d[:, 3:])
 
-    windows = rollout_windows(test, starts, horizon)
+    windows = test.windows(starts, horizon)
     begin = time.perf_counter()
-    pred, extras = rollout(module, windows, start=2, steps=horizon)
+    pred, extras = rollout(module, windows, start=FIRST_START, steps=horizon)
     rollout_seconds = time.perf_counter() - begin
     truth = windows.displacement[:, 3 : 3 + horizon]
     steps = torch.arange(1, horizon + 1, dtype=truth.dtype)[None, :, None, None]

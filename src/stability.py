@@ -29,7 +29,7 @@ from src.common.atomic import write_text
 from src.common.errors import ConfigError, SolverError
 from src.common.schema import Group, check
 from src.data.store import load_split
-from src.data.trajectories import Trajectories
+from src.data.trajectories import FIRST_START, Trajectories
 from src.evaluate import check_eval
 from src.graphs import graph_from_split, graph_module
 from src.harness.cli import command
@@ -110,7 +110,7 @@ def run_case(
     for label, module in models.items():
         module.attach(graph)
         with torch.no_grad():
-            pred, _ = rollout(module, data, start=2, steps=horizon)
+            pred, _ = rollout(module, data, start=FIRST_START, steps=horizon)
         step = divergence_step(pred, truth, threshold)
         cells[label] = f"stable for {horizon} steps" if step is None else f"diverged at step {step}"
         log.info(f"{name}: {label}: {cells[label]}")

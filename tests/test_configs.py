@@ -155,7 +155,7 @@ def test_a_models_settings_follow_the_scene_and_scale_and_the_command_line_wins(
     def model(*overrides):
         return compose_config("run", [*overrides, "paths.output_dir=/x"]).model
 
-    assert (model().window, model().batch_size) == (50, 32)  # the beam at the default scale
+    assert (model().window, model().batch_size, model().net.message_passing) == (50, 12, 2)  # the beam, default scale
     assert (model("scale=paper").window, model("scale=paper").batch_size) == (1000, 1)
     assert model("data=plate").net.message_passing == 5 and model("data=plate", "scale=paper").net.message_passing == 20
     assert list(model("data=cloth").features.node) == ["velocity", "node_type"]

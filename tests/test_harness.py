@@ -17,7 +17,6 @@ import src.run
 from src.common.errors import ConfigError, DataError
 from src.common.provenance import ROOT
 from src.data.datamodule import TrajectoryDataModule, WindowDataset
-from src.evaluate import rollout_windows
 from src.harness.build import build_module, signature
 from src.kinematics import acceleration
 from src.models.module import SimulatorModule
@@ -163,7 +162,7 @@ def test_checkpoint_reloads_and_gives_the_same_predictions(finished_runs):
     dm = datamodule(cfg)
     # Self-contained: the checkpoint alone rolls out (it carries its graph).
     module = SimulatorModule.load_from_checkpoint(str(out / "checkpoints" / metrics["best_checkpoint"]))
-    windows = rollout_windows(dm.trajectories("test"), list(cfg.eval.starts), max(cfg.eval.horizons))
+    windows = dm.trajectories("test").windows(list(cfg.eval.starts), max(cfg.eval.horizons))
     with h5py.File(out / "rollouts.h5") as f:
         saved = torch.from_numpy(f["prediction"][()])
     assert torch.equal(rollout(module, windows, 2, max(cfg.eval.horizons))[0], saved)

@@ -15,6 +15,7 @@ import torch
 from src.common.errors import ConfigError
 from src.common.provenance import ROOT
 from src.data.datamodule import TrajectoryDataModule, WindowDataset
+from src.data.trajectories import FIRST_START, Trajectories
 from src.graphs import graph_module
 from src.harness.build import build_module
 from src.kinematics import velocity
@@ -260,22 +261,47 @@ class _ZeroDecoder(L.Callback):
         module.net.load_state_dict(self.kept)
 
 
+def validated(dm, module, callbacks=()) -> dict[str, float]:
+    trainer = L.Trainer(logger=False, enable_checkpointing=False, enable_progress_bar=False,
+                        enable_model_summary=False, callbacks=list(callbacks), limit_val_batches=1)
+    return trainer.validate(module, datamodule=dm, verbose=False)[0]
+
+
 def test_validation_scores_the_weights_a_callback_puts_in_place(data_dir):
     """The validation rollout (what picks the best checkpoint) runs on the weights that the
     callbacks validate, not on those they swap back before the module's own epoch end."""
     dm, module, _ = tiny_module(data_dir, "elastic_beam", "baseline1")
-
-    def validated(module, callbacks) -> dict[str, float]:
-        trainer = L.Trainer(logger=False, enable_checkpointing=False, enable_progress_bar=False,
-                            enable_model_summary=False, callbacks=callbacks, limit_val_batches=1)
-        return trainer.validate(module, datamodule=dm, verbose=False)[0]
-
-    swapped = validated(module, [_ZeroDecoder()])
+    swapped = validated(dm, module, [_ZeroDecoder()])
     for p in module.net.parameters():
         p.data.zero_()
-    zeroed = validated(module, [])
+    zeroed = validated(dm, module)
     assert swapped["val/rollout_rmse"] == pytest.approx(zeroed["val/rollout_rmse"], rel=1e-6)
     assert swapped["val/loss"] == pytest.approx(zeroed["val/loss"], rel=1e-6)
+
+
+def test_validation_rolls_out_from_every_start_the_test_scores(data_dir):
+    """The checkpoint criterion is the rollout RMSE over train.val_horizon steps from each of
+    train.val_starts (by default eval.starts) of every validation trajectory, not from the
+    first start alone."""
+    dm, module, _ = tiny_module(data_dir, "elastic_beam", "baseline1")
+    starts, horizon = list(module.hparams.val_starts), module.hparams.val_horizon
+    assert len(starts) > 1  # the tiny beam's eval.starts
+    windows = dm.trajectories("valid").windows(starts, horizon)
+    pred, _ = rollout(module, windows, start=FIRST_START, steps=horizon)
+    expected = rmse(pred, windows.displacement[:, 3:])
+    assert validated(dm, module)["val/rollout_rmse"] == pytest.approx(expected, rel=1e-5)
+    module.hparams.val_starts = starts[:1]
+    assert validated(dm, module)["val/rollout_rmse"] != pytest.approx(expected, rel=1e-2)
+
+
+def test_windows_are_the_trajectories_cut_at_each_start():
+    displacement = torch.arange(2 * 12, dtype=torch.float64).reshape(2, 12, 1, 1)
+    data = Trajectories(displacement, None, None)
+    windows = data.windows([2, 5], 4)
+    assert torch.equal(windows.displacement, torch.cat([displacement[:, 0:7], displacement[:, 3:10]]))
+    for starts, horizon in (([1], 4), ([2, 7], 5)):
+        with pytest.raises(ValueError, match="do not fit"):
+            data.windows(starts, horizon)
 
 
 def _study(name: str):

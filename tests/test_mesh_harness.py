@@ -13,6 +13,7 @@ import torch
 
 from src.common.errors import ConfigError
 from src.data.datamodule import TrajectoryDataModule, WindowDataset
+from src.data.trajectories import FIRST_START
 from src.graphs.mesh import MeshGraph
 from src.harness.build import build_module
 from src.reports.tables import collect, write_tables
@@ -156,7 +157,6 @@ def test_predictions_do_not_depend_on_node_numbering(mesh_runs, model):
 def test_rollouts_in_trajectory_groups_equal_one_batch(mesh_runs, monkeypatch, label):
     """Groups of one trajectory (and one-step chunks of one step) predict what the whole
     batch does, stress included."""
-    from src.evaluate import rollout_windows
     from src.models import groups
     from src.models import rollout as inference
 
@@ -164,12 +164,12 @@ def test_rollouts_in_trajectory_groups_equal_one_batch(mesh_runs, monkeypatch, l
     cfg = runs["plate", label][0]
     dm, module = untrained(cfg)
     test = dm.trajectories("test")
-    windows = rollout_windows(test, [2], 5)
+    windows = test.windows([FIRST_START], 5)
     assert windows.displacement.shape[0] > 1 and inference.graphs_per_block(module) >= windows.displacement.shape[0]
-    whole = [inference.rollout(module, windows, 2, 5), inference.one_step(module, test)]
+    whole = [inference.rollout(module, windows, FIRST_START, 5), inference.one_step(module, test)]
     monkeypatch.setattr(groups, "REUSED_BLOCK_BYTES", 1)
     assert inference.graphs_per_block(module) == 1
-    grouped = [inference.rollout(module, windows, 2, 5), inference.one_step(module, test)]
+    grouped = [inference.rollout(module, windows, FIRST_START, 5), inference.one_step(module, test)]
     for (pred, extras), (ref, ref_extras) in zip(grouped, whole):
         torch.testing.assert_close(pred, ref, rtol=1e-6, atol=1e-12)
         assert set(extras) == set(ref_extras) == {"stress"}

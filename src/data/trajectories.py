@@ -10,6 +10,8 @@ import torch
 
 from src.data.h5 import TrajectorySet
 
+FIRST_START = 2  # a rollout needs the two recorded steps before its start
+
 
 @dataclass
 class Trajectories:
@@ -53,3 +55,11 @@ class Trajectories:
 
     def to(self, device: torch.device) -> "Trajectories":
         return self.map(lambda x: x.to(device))
+
+    def windows(self, starts: list[int], horizon: int) -> "Trajectories":
+        """Every trajectory cut at every start into a window beginning two steps before it
+        (so each window's rollout starts at FIRST_START), stacked start by start along the
+        trajectory axis, so that one batched rollout covers all."""
+        if min(starts) < FIRST_START or max(starts) + horizon >= self.steps:
+            raise ValueError(f"rollouts of {horizon} steps from {starts} do not fit trajectories of {self.steps} steps")
+        return self.map(lambda x: torch.cat([x[:, s - FIRST_START : s + horizon + 1] for s in starts]))

@@ -67,6 +67,7 @@ def build_module(cfg: DictConfig, dm: TrajectoryDataModule, train_config: str = 
         noise=OmegaConf.to_container(m.noise, resolve=True),
         optimizer={key: float(cfg.train[key]) for key in ("lr_start", "lr_end", "lr_hold")},
         val_horizon=int(cfg.train.val_horizon),
+        val_starts=[int(s) for s in cfg.train.val_starts],
         signature={**signature(cfg, dm), "train_config": train_config},
         nonfinite=str(cfg.train.nonfinite),
         targets=list(dm.targets),

@@ -11,8 +11,12 @@ from typing import Annotated, Literal
 from pydantic import Field, NonNegativeFloat, NonNegativeInt, PositiveFloat, PositiveInt, model_validator
 
 from src.common.schema import Group
+from src.data.trajectories import FIRST_START
 
-FIRST_START = 2  # a rollout needs two recorded steps before its start
+
+def _after_history(key: str, starts: list[int]) -> None:
+    if min(starts) < FIRST_START:
+        raise ValueError(f"{key}={starts}: a rollout needs two recorded steps before its start")
 
 
 class Train(Group):
@@ -21,11 +25,17 @@ class Train(Group):
     log_every: PositiveInt
     stride: PositiveInt
     val_horizon: PositiveInt
+    val_starts: Annotated[list[PositiveInt], Field(min_length=1)]
     lr_start: PositiveFloat
     lr_end: PositiveFloat
     lr_hold: Annotated[float, Field(ge=0, lt=1)]  # the run's share at lr_start: some decay must be left
     gradient_clip: NonNegativeFloat
     nonfinite: Literal["stop", "skip"]
+
+    @model_validator(mode="after")
+    def _history_before_starts(self) -> Train:
+        _after_history("train.val_starts", self.val_starts)
+        return self
 
 
 class Net(Group):
@@ -84,14 +94,13 @@ class Eval(Group):
 
     @model_validator(mode="after")
     def _history_before_starts(self) -> Eval:
-        if min(self.starts) < FIRST_START:
-            raise ValueError(f"eval.starts={self.starts}: a rollout needs two recorded steps before its start")
+        _after_history("eval.starts", self.starts)
         return self
 
 
 class Run(Group):
     seed: NonNegativeInt
     threads: NonNegativeInt | None  # 0 or null: torch's default
+    eval: Eval  # before train: train.val_starts defaults to eval.starts, whose error names the key a user set
     train: Train
     model: Model
-    eval: Eval

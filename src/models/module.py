@@ -27,6 +27,7 @@ from omegaconf import DictConfig, OmegaConf
 from torch import nn
 
 from src.common.errors import ConfigError, TrainingError
+from src.data.trajectories import FIRST_START
 from src.graphs import graph_module
 from src.graphs.statistics import Statistics
 from src.kinematics import acceleration, integrate
@@ -53,6 +54,7 @@ class SimulatorModule(L.LightningModule):
         optimizer: dict[str, float],
         val_horizon: int,
         signature: dict[str, Any],
+        val_starts: list[int] | None = None,
         nonfinite: str = "stop",
         targets: list[str] | None = None,
         loads_through_mass: bool = False,
@@ -443,21 +445,27 @@ class SimulatorModule(L.LightningModule):
         self.log("val/loss", losses["loss"], batch_size=batch["displacement"].shape[0], sync_dist=True)
 
     def on_validation_epoch_start(self) -> None:
-        """Rollout RMSE over ``val_horizon`` steps from the start of every validation
-        trajectory (what picks the best checkpoint), and the one-step RMSE over the same
-        steps beside the zero-acceleration predictor's (how far training has got). At the
-        epoch's start, after the callbacks' own (the weights a weight-averaging callback
-        validates are in place until the callbacks' epoch end, which comes before ours)."""
+        """Rollout RMSE over ``val_horizon`` steps from each of ``val_starts`` (by default the
+        test's starts) in every validation trajectory: what picks the best checkpoint, so it
+        samples the states the test scores, not only each trajectory's quiet beginning. And
+        the one-step RMSE over the same steps beside the zero-acceleration predictor's (how
+        far training has got). At the epoch's start, after the callbacks' own (the weights a
+        weight-averaging callback validates are in place until the callbacks' epoch end,
+        which comes before ours)."""
         data = self.trainer.datamodule.trajectories("valid")
-        steps = min(self.hparams.val_horizon, data.steps - 3)
-        head = data.map(lambda x: x[:, : steps + 3])
-        truth = head.displacement[:, 3:]
-        pred, _ = rollout(self, head, start=2, steps=steps)
+        starts = self.hparams.val_starts or [FIRST_START]  # checkpoints from before val_starts
+        steps = min(self.hparams.val_horizon, data.steps - 1 - max(starts))
+        if steps < 1:
+            raise ConfigError(f"train.val_starts={starts} leave no step to roll out in validation trajectories "
+                              f"of {data.steps} steps")
+        windows = data.windows(starts, steps)
+        truth = windows.displacement[:, 3:]
+        pred, _ = rollout(self, windows, start=FIRST_START, steps=steps)
         self.log("val/rollout_rmse", rmse(pred, truth), sync_dist=True)
-        one = rmse(one_step(self, head)[0], truth)
+        one = rmse(one_step(self, windows)[0], truth)
         self.log("val/one_step_rmse", one, sync_dist=True)
-        self.log("val/one_step_vs_zero_acceleration", one / rmse(zero_acceleration_one_step(head.displacement), truth),
-                 sync_dist=True)
+        self.log("val/one_step_vs_zero_acceleration",
+                 one / rmse(zero_acceleration_one_step(windows.displacement), truth), sync_dist=True)
 
     def configure_optimizers(self):
         opt = self.hparams.optimizer
