@@ -28,6 +28,9 @@ train:                   # merged with the scene's budget in scale/<scene>/<scal
   val_starts: ${eval.starts}   # where the validation rollouts (train.val_horizon steps) start: the
                          # test's starts, on the validation split, so the best checkpoint is
                          # chosen on the states the test scores (docs/learning_study.md)
+  val_steps: 4096        # the validation loss averages this many steps of windows evenly spaced
+                         # over the split (all, if it has fewer): the same sample for every model
+                         # (all 16,000 one-step windows of the beam took a third of Baseline I's run)
 
 eval:                    # merged with the scene's horizons in scale/<scene>/<scale>.yaml
   split: test            # the split rollouts are scored on (the beams also have `sine`, Sec. 5.2)

@@ -119,6 +119,7 @@ def train(cfg: DictConfig, out: Path, full_hash: str) -> dict[str, Any]:
         eval_splits=[eval_split(cfg)],
         steps_per_epoch=cfg.train.val_every,
         seed=int(cfg.seed),
+        val_steps=int(cfg.train.val_steps),
     )
     dm.prepare_data()
     dm.setup()

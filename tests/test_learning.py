@@ -294,6 +294,20 @@ def test_validation_rolls_out_from_every_start_the_test_scores(data_dir):
     assert validated(dm, module)["val/rollout_rmse"] != pytest.approx(expected, rel=1e-2)
 
 
+@pytest.mark.parametrize("model", MODELS)
+def test_the_validation_loss_averages_val_steps_steps_spread_over_the_split(data_dir, model):
+    dm, _, _ = tiny_module(data_dir, "elastic_beam", model)
+    every = WindowDataset(dm.trajectories("valid"), dm.window, dm.window).index
+    assert len(every) > 3  # the tiny split holds more than the sample below
+    dm.val_steps = 3 * dm.window + dm.window // 2  # rounded down to 3 windows
+    chosen = [tuple(w) for b in dm.val_dataloader() for w in b["window"].tolist()]
+    assert len(chosen) == 3
+    assert chosen[0] == every[0] and chosen[-1] == every[-1] and len(set(chosen)) == len(chosen)
+    for value in (None, len(every) * dm.window):
+        dm.val_steps = value
+        assert [tuple(w) for b in dm.val_dataloader() for w in b["window"].tolist()] == every
+
+
 def test_windows_are_the_trajectories_cut_at_each_start():
     displacement = torch.arange(2 * 12, dtype=torch.float64).reshape(2, 12, 1, 1)
     data = Trajectories(displacement, None, None)

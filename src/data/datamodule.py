@@ -10,9 +10,10 @@ Fixed-topology graphs are stacked densely: ``(batch, time, nodes, channels)``.
 from __future__ import annotations
 
 import lightning as L
+import numpy as np
 import torch
 from omegaconf import DictConfig
-from torch.utils.data import DataLoader, Dataset, Sampler
+from torch.utils.data import DataLoader, Dataset, Sampler, Subset
 
 from src.common.errors import ConfigError
 from src.data.h5 import TrajectorySet
@@ -105,10 +106,12 @@ class TrajectoryDataModule(L.LightningDataModule):
         eval_splits: list[str],
         steps_per_epoch: int = 1,
         seed: int = 0,
+        val_steps: int | None = None,
     ) -> None:
         super().__init__()
         self.steps_per_epoch = int(steps_per_epoch)  # the run's schema has checked these (src/harness/schema.py)
         self.seed = int(seed)
+        self.val_steps = val_steps
         self.data_cfg = data
         self.data_dir = data_dir
         self.window, self.stride, self.batch_size = int(window), int(stride), int(batch_size)
@@ -147,5 +150,11 @@ class TrajectoryDataModule(L.LightningDataModule):
         return DataLoader(windows, batch_size=self.batch_size, shuffle=False)
 
     def val_dataloader(self) -> DataLoader:
+        """The validation split's windows side by side, or, with ``val_steps``, as many as
+        hold that many steps, evenly spaced over them: every model's validation loss then
+        averages the same number of steps, whatever its window (one step for Baseline I)."""
         windows = WindowDataset(self.trajectories("valid"), self.window, self.window)
+        if self.val_steps is not None and self.val_steps < len(windows) * self.window:
+            count = max(self.val_steps // self.window, 1)
+            windows = Subset(windows, np.linspace(0, len(windows) - 1, count).round().astype(int).tolist())
         return DataLoader(windows, batch_size=self.batch_size, shuffle=False)

@@ -26,6 +26,7 @@ class Train(Group):
     stride: PositiveInt
     val_horizon: PositiveInt
     val_starts: Annotated[list[PositiveInt], Field(min_length=1)]
+    val_steps: PositiveInt
     lr_start: PositiveFloat
     lr_end: PositiveFloat
     lr_hold: Annotated[float, Field(ge=0, lt=1)]  # the run's share at lr_start: some decay must be left
