@@ -47,9 +47,10 @@ def test_window_pass_equals_the_step_by_step_loop(net, hidden):
     torch.testing.assert_close(h_fused, h, rtol=1e-5, atol=1e-6)
 
 
-def test_gradients_agree_between_the_two_paths():
+@pytest.mark.parametrize("message_passing", [1, 3])
+def test_gradients_agree_between_the_two_paths(message_passing):
     torch.manual_seed(0)
-    net = Piers(9, 3, 6, 2, 3, hidden_size=6, node_size=9, width=32, layers=2, message_passing=1)
+    net = Piers(9, 3, 6, 2, 3, hidden_size=6, node_size=9, width=32, layers=2, message_passing=message_passing)
     x, h0 = inputs(2, 5), torch.randn(2, E, 6)
     net.unroll(x, h0)[0].square().sum().backward()
     fused = [p.grad.clone() for p in net.parameters()]

@@ -13,7 +13,7 @@ overwrite of E by the GRU output would feed the hidden state in twice.
 With one message-passing step and teacher forcing, the GRU's inputs at every step of
 a window are known in advance and nothing feeds back into them but the hidden state,
 so ``unroll`` runs the GRU over the whole window in one call and the node update and
-decoder over all steps at once; with more steps it loops over time.
+decoder over all steps at once; with more steps only the message passing loops over time.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from src.models.graph_inputs import StepInputs, step_by_step
+from src.models.graph_inputs import StepInputs, select_step
 from src.models.gru import EdgeGRU
 from src.models.incidence import split_by_ends
 from src.models.mlp import mlp
@@ -62,28 +62,47 @@ class Piers(nn.Module):
         return per_step * (steps if self.message_passing == 1 else 1)
 
     def step(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """One time step: ``hidden (B, E, hidden_size)`` -> accelerations, new hidden.
+        """One time step: ``hidden (B, E, hidden_size)`` -> accelerations, new hidden."""
+        edge_gates, ends_w = self._edge_gates(x.edge)
+        z, hidden = self._message_passing(x, self.encode(x.node), edge_gates, ends_w, hidden)
+        return self.decoder(z), hidden
 
-        The GRU input's linear map is applied in parts: the edge input's share once per
-        time step, and the node states' shares at the nodes (N rows, not E), then moved
-        to the edges by one gather; the same gates as the concatenated input's."""
-        edge_w, ends_w = split_by_ends(self.gru.weight_ih_l0, self.node_size)
-        edge_gates = torch.matmul(x.edge, edge_w.t()).add_(self.gru.bias_ih_l0)
+    def unroll(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Teacher-forced pass over inputs with a time axis ``(B, W, ...)``. What does not
+        depend on the hidden state (the node encoding, the edge inputs' gate share, the
+        decoder) runs over all steps at once; only the message passing loops over time,
+        and with one step not even that."""
         z = self.encode(x.node)
+        if self.message_passing == 1:
+            sequence = self._edge_sequence(x, z, hidden)  # (B, W, E, hidden)
+            z = self._node_update(x, z, x.edges.aggregate(sequence))
+            return self.decoder(z), sequence[:, -1]
+        edge_gates, ends_w = self._edge_gates(x.edge.transpose(0, 1))  # time first: each step's is contiguous
+        states = []
+        # unbind, not indexing: its backward stacks the steps' gradients once, where each
+        # index's would write a zero tensor of the whole window
+        for k, (z_k, gates_k) in enumerate(zip(z.unbind(1), edge_gates.unbind(0))):
+            z_k, hidden = self._message_passing(select_step(x, k), z_k, gates_k, ends_w, hidden)
+            states.append(z_k)
+        return self.decoder(torch.stack(states, 1)), hidden
+
+    def _edge_gates(self, edge: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The GRU input's linear map in parts: the edge input's share ``(..., E, 3 hidden)``
+        (with the bias), computed once per time step, and the end nodes' weights, applied at
+        the nodes (N rows, not E) and moved to the edges by one gather: the same gates as
+        the concatenated input's."""
+        edge_w, ends_w = split_by_ends(self.gru.weight_ih_l0, self.node_size)
+        return torch.matmul(edge, edge_w.t()).add_(self.gru.bias_ih_l0), ends_w
+
+    def _message_passing(
+        self, x: StepInputs, z: torch.Tensor, edge_gates: torch.Tensor, ends_w: torch.Tensor, hidden: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Eq. 9-10 ``message_passing`` times within one time step: node states, hidden."""
         for _ in range(self.message_passing):
             ends = torch.matmul(z, ends_w.t()).unflatten(-1, (2, -1))  # (B, N, 2, 3 hidden)
             hidden, summed = self.gru.edge_step(edge_gates, ends, hidden, x.edges)
             z = self._node_update(x, z, summed)
-        return self.decoder(z), hidden
-
-    def unroll(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Teacher-forced pass over inputs with a time axis ``(B, W, ...)``."""
-        if self.message_passing != 1:
-            return step_by_step(self.step, x, hidden)
-        z = self.encode(x.node)
-        sequence = self._edge_sequence(x, z, hidden)  # (B, W, E, hidden)
-        z = self._node_update(x, z, x.edges.aggregate(sequence))
-        return self.decoder(z), sequence[:, -1]
+        return z, hidden
 
     def _edge_sequence(self, x: StepInputs, z: torch.Tensor, hidden: torch.Tensor) -> torch.Tensor:
         """Eq. 9 over a window, ``(B, W, E, .)`` inputs, by the library GRU's time loop: the
