@@ -57,9 +57,9 @@ class Piers(nn.Module):
     def activation_size(self, n_nodes: int, n_edges: int, steps: int = 1) -> int:
         """Entries of one graph's largest activation in a pass over ``steps`` steps: the
         MLPs' widest layer on the nodes, or the GRU's gates on the edges, for all steps at
-        once with one message-passing step (``unroll``), else for one step at a time."""
-        per_step = max(n_nodes * self.width, n_edges * 3 * self.hidden_size)
-        return per_step * (steps if self.message_passing == 1 else 1)
+        once (``unroll`` encodes, decodes and, with one message-passing step, updates the
+        nodes over the whole window)."""
+        return max(n_nodes * self.width, n_edges * 3 * self.hidden_size) * steps
 
     def step(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """One time step: ``hidden (B, E, hidden_size)`` -> accelerations, new hidden."""
