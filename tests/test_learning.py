@@ -332,9 +332,9 @@ def test_the_recorded_hidden_rollout_swaps_only_the_hidden_state(data_dir):
     study = _study("hidden_feedback")
     dm, module, _ = tiny_module(data_dir, "elastic_beam", "piers")
     test, steps = dm.trajectories("test"), 8
-    closed, _ = rollout(module, test, start=study.START, steps=steps)
+    closed, _ = rollout(module, test, start=FIRST_START, steps=steps)
     own = test.displacement.clone()
-    own[:, study.START + 1 : study.START + 1 + steps] = closed
+    own[:, FIRST_START + 1 : FIRST_START + 1 + steps] = closed
     with torch.inference_mode():
         same = study.recorded_hidden_rollout(module, dataclasses.replace(test, displacement=own), steps)
         other = study.recorded_hidden_rollout(module, test, steps)

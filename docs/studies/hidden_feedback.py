@@ -20,13 +20,13 @@ import torch
 from omegaconf import OmegaConf
 
 from src.data.datamodule import TrajectoryDataModule
+from src.data.trajectories import FIRST_START
 from src.harness.run_folder import load_trained
 from src.kinematics import integrate
 from src.metrics import rmse
 from src.models.module import SimulatorModule
 from src.models.rollout import loads_at, rollout, start_hidden
 
-START = 2
 HORIZONS = (50, 100, 200, 400)
 
 
@@ -34,11 +34,11 @@ HORIZONS = (50, 100, 200, 400)
 def recorded_hidden_rollout(module: SimulatorModule, data, steps: int) -> torch.Tensor:
     """Own states, hidden state from the recorded history: ``(R, steps, N, D)``."""
     g, rec = module.graph, data.displacement
-    d = rec[:, START - 2 : START + 1].clone()
-    hidden = start_hidden(module, data, START)
+    d = rec[:, FIRST_START - 2 : FIRST_START + 1].clone()
+    hidden = start_hidden(module, data, FIRST_START)
     out = []
     for k in range(steps):
-        n = START + k
+        n = FIRST_START + k
         loads = loads_at(data, n)
         own, amplitude = module.step_inputs(d, loads)
         raw, _ = module.net.step(own, hidden)
@@ -65,10 +65,11 @@ def main() -> None:
     dm.setup()
     data = dm.trajectories("test")
     steps = max(HORIZONS)
-    truth = data.displacement[:, START + 1 : START + 1 + steps]
-    closed, _ = rollout(module, data, start=START, steps=steps)
+    truth = data.displacement[:, FIRST_START + 1 : FIRST_START + 1 + steps]
+    closed, _ = rollout(module, data, start=FIRST_START, steps=steps)
     recorded = recorded_hidden_rollout(module, data, steps)
-    print(f"{checkpoint.name}: rollout RMSE (m) from step {START}, own hidden state against the recorded history's")
+    print(f"{checkpoint.name}: rollout RMSE (m) from step {FIRST_START}, own hidden state against the "
+          "recorded history's")
     for h in HORIZONS:
         errors = [rmse(p[:, :h], truth[:, :h]) for p in (closed, recorded)]
         print(f"{h:4d} steps: closed loop {errors[0]:.4g}, recorded hidden {errors[1]:.4g}")

@@ -27,7 +27,7 @@ from omegaconf import DictConfig, OmegaConf
 from torch import nn
 
 from src.common.errors import ConfigError, TrainingError
-from src.data.trajectories import FIRST_START
+from src.data.trajectories import FIRST_START, Trajectories
 from src.graphs import graph_module
 from src.graphs.statistics import Statistics
 from src.kinematics import acceleration, integrate
@@ -405,6 +405,7 @@ class SimulatorModule(L.LightningModule):
         return True
 
     def on_fit_start(self) -> None:
+        self._validation_windows()  # a validation that cannot run is refused before training, not after
         self._segment_start = time.perf_counter()
 
     def on_fit_end(self) -> None:
@@ -452,20 +453,25 @@ class SimulatorModule(L.LightningModule):
         far training has got). At the epoch's start, after the callbacks' own (the weights a
         weight-averaging callback validates are in place until the callbacks' epoch end,
         which comes before ours)."""
+        windows = self._validation_windows()
+        truth = windows.displacement[:, 3:]
+        pred, _ = rollout(self, windows, start=FIRST_START, steps=truth.shape[1])
+        self.log("val/rollout_rmse", rmse(pred, truth), sync_dist=True)
+        one = rmse(one_step(self, windows)[0], truth)
+        self.log("val/one_step_rmse", one, sync_dist=True)
+        self.log("val/one_step_vs_zero_acceleration",
+                 one / rmse(zero_acceleration_one_step(windows.displacement), truth), sync_dist=True)
+
+    def _validation_windows(self) -> Trajectories:
+        """The validation trajectories cut at ``val_starts``, ``val_horizon`` steps long or as
+        long as the trajectories allow."""
         data = self.trainer.datamodule.trajectories("valid")
         starts = self.hparams.val_starts or [FIRST_START]  # checkpoints from before val_starts
         steps = min(self.hparams.val_horizon, data.steps - 1 - max(starts))
         if steps < 1:
             raise ConfigError(f"train.val_starts={starts} leave no step to roll out in validation trajectories "
                               f"of {data.steps} steps")
-        windows = data.windows(starts, steps)
-        truth = windows.displacement[:, 3:]
-        pred, _ = rollout(self, windows, start=FIRST_START, steps=steps)
-        self.log("val/rollout_rmse", rmse(pred, truth), sync_dist=True)
-        one = rmse(one_step(self, windows)[0], truth)
-        self.log("val/one_step_rmse", one, sync_dist=True)
-        self.log("val/one_step_vs_zero_acceleration",
-                 one / rmse(zero_acceleration_one_step(windows.displacement), truth), sync_dist=True)
+        return data.windows(starts, steps)
 
     def configure_optimizers(self):
         opt = self.hparams.optimizer

@@ -15,7 +15,7 @@ import functools
 import torch
 
 from src.common.progress import progress
-from src.data.trajectories import Trajectories
+from src.data.trajectories import FIRST_START, Trajectories
 from src.kinematics import integrate
 from src.models.groups import graphs_per_block
 
@@ -113,7 +113,7 @@ def rollout(module, data: Trajectories, start: int, steps: int) -> Prediction:
 @denormals_flushed()
 @on_module_device
 @in_groups
-def one_step(module, data: Trajectories, start: int = 2) -> Prediction:
+def one_step(module, data: Trajectories, start: int = FIRST_START) -> Prediction:
     """Teacher-forced predictions of steps start+1 .. T-1 from recorded histories (the
     hidden state runs along the recorded trajectory): ``(R, T-1-start, N, D)``, in chunks
     of steps whose graphs (trajectories x steps) stay within ``graphs_per_block``."""
