@@ -35,7 +35,7 @@ def check_horizons(eval_cfg: DictConfig, steps: int) -> tuple[list[int], list[in
     if max(starts) + max(horizons) > steps - 1:
         raise ConfigError(
             f"eval.horizons up to {max(horizons)} from eval.starts up to {max(starts)} need test trajectories of "
-            f"{max(starts) + max(horizons) + 1} steps; data.steps={steps}"
+            f"{max(starts) + max(horizons) + 1} steps; they have {steps} (data.steps)"
         )
     return horizons, starts
 

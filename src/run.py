@@ -29,7 +29,7 @@ from src.common import provenance
 from src.common.atomic import write_text
 from src.common.errors import ConfigError, UndefinedCombination
 from src.data.datamodule import TrajectoryDataModule
-from src.evaluate import evaluate
+from src.evaluate import check_horizons, evaluate
 from src.harness.build import build_module, check_combination, check_values
 from src.harness.checkpoint_io import AtomicCheckpointIO
 from src.harness.cli import command
@@ -123,6 +123,7 @@ def train(cfg: DictConfig, out: Path, full_hash: str) -> dict[str, Any]:
     )
     dm.prepare_data()
     dm.setup()
+    check_horizons(cfg.eval, dm.trajectories(eval_split(cfg)).steps)  # data.steps null: known only now
     module = build_module(cfg, dm, config_hash(cfg, ignore=("eval",)))
     ckpt_path = cfg.ckpt_path
     last = out / "checkpoints" / "last.ckpt"

@@ -350,3 +350,19 @@ def test_generate_command_converts_a_folder_and_names_a_missing_one(tmp_path):
     assert missing.returncode == 2
     needs = "error: data=flag_simple needs data.source_dir=<folder with meta.json and the .tfrecord files>"
     assert missing.stderr.strip() == needs
+
+
+def test_horizons_longer_than_the_files_are_refused_before_training(tmp_path):
+    """With data.steps null the trajectories' length is the files': the evaluation's horizons
+    are checked against it once the data are read, before the first training step."""
+    from src.run import train_and_evaluate
+
+    out = tmp_path / "run"
+    cfg = compose_config("run", ["data=flag_simple", "scale=tiny", f"data.source_dir={write_flag_set(tmp_path / 'flag')}",
+                                 f"paths.data_dir={tmp_path / 'data'}", f"paths.output_dir={out}", "model.window=2",
+                                 "train.val_horizon=2", "eval.starts=[2]", f"eval.horizons=[{FRAMES - 2}]"])
+    with pytest.raises(ConfigError) as info:
+        train_and_evaluate(cfg)
+    expected = f"eval.horizons up to {FRAMES - 2} from eval.starts up to 2 need test trajectories of {FRAMES + 1} steps"
+    assert str(info.value) == f"{expected}; they have {FRAMES} (data.steps)"
+    assert not (out / "checkpoints").exists() and not (out / "metrics.json").exists()
