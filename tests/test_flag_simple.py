@@ -357,8 +357,8 @@ def test_horizons_longer_than_the_files_are_refused_before_training(tmp_path):
     are checked against it once the data are read, before the first training step."""
     from src.run import train_and_evaluate
 
-    out = tmp_path / "run"
-    cfg = compose_config("run", ["data=flag_simple", "scale=tiny", f"data.source_dir={write_flag_set(tmp_path / 'flag')}",
+    out, source = tmp_path / "run", write_flag_set(tmp_path / "flag")
+    cfg = compose_config("run", ["data=flag_simple", "scale=tiny", f"data.source_dir={source}",
                                  f"paths.data_dir={tmp_path / 'data'}", f"paths.output_dir={out}", "model.window=2",
                                  "train.val_horizon=2", "eval.starts=[2]", f"eval.horizons=[{FRAMES - 2}]"])
     with pytest.raises(ConfigError) as info:
