@@ -95,13 +95,14 @@ def test_kernel_builds_only_in_a_folder_no_one_else_can_write(tmp_path, monkeypa
         (7, torch.float32, 1e-5, 6),
         (7, torch.float32, 1e-5, 8),
         (7, torch.float32, 1e-5, 17),
+        (7, torch.float32, 1e-5, 32),
     ],
-    ids=["torch-step", "fused-step", "fused-sequence", "fused-sequence-8", "fused-sequence-wide"],
+    ids=["torch-step", "fused-step", "fused-sequence", "fused-sequence-8", "fused-sequence-wide", "fused-sequence-32"],
 )
 def test_the_edge_gru_matches_the_library_gru_in_values_and_gradients(steps, dtype, tol, hidden):
     """In float64 a step runs as EdgeGRU's torch operations (longer sequences go to the
     library itself), in float32 as its C kernel (50 rows: full blocks of 8 and a partial
-    one; the gates of 6 or 8 channels, 18 or 24 wide, and a state of 17 channels move as
+    one; the gates of 6 or 8 channels, 18 or 24 wide, and states of 17 and 32 channels move as
     transposed chunks of one block's width and the rest through scratch memory)."""
     if dtype == torch.float32:
         _needs_kernel()
@@ -155,22 +156,25 @@ torch operations put it, in its own row only."""
     assert out[1, 5].isnan().any() and out[:, :5].isfinite().all() and out[:, 6:].isfinite().all()
 
 
+@pytest.mark.parametrize("hidden", [5, 6, 32])
 @pytest.mark.parametrize("outputs", ["both", "sums only"])
-def test_the_fused_edge_step_equals_gather_step_and_sum(outputs):
+def test_the_fused_edge_step_equals_gather_step_and_sum(outputs, hidden):
     """``edge_step`` by the kernel equals the gather of the end nodes' gate shares, the
     torch step and the sum at the receivers, in values and gradients; with the new
-    states unused (the last message-passing step of a window) their gradient is None."""
+    states unused (the last message-passing step of a window) their gradient is None.
+    Four graphs of 3 blocks: units of 3 graphs, the last one partial; 32 channels: the
+    gate products in chains of 8."""
     from src.models.gru import EdgeGRU
 
     _needs_kernel()
     g = torch.Generator().manual_seed(1)
-    n, e, b = 9, 23, 3
+    n, e, b = 9, 23, 4
     edges = EdgeIndex(torch.randint(0, n, (e,), generator=g), torch.randint(0, n, (e,), generator=g), n)
-    gru = EdgeGRU(11, 6)
-    edge_gates = torch.randn(b, e, 18, generator=g, requires_grad=True)
-    ends = torch.randn(b, n, 2, 18, generator=g, requires_grad=True)
-    h = torch.randn(b, e, 6, generator=g, requires_grad=True)
-    weights = torch.randn(b, e, 6, generator=g), torch.randn(b, n, 6, generator=g)
+    gru = EdgeGRU(11, hidden)
+    edge_gates = torch.randn(b, e, 3 * hidden, generator=g, requires_grad=True)
+    ends = torch.randn(b, n, 2, 3 * hidden, generator=g, requires_grad=True)
+    h = torch.randn(b, e, hidden, generator=g, requires_grad=True)
+    weights = torch.randn(b, e, hidden, generator=g), torch.randn(b, n, hidden, generator=g)
     results = []
     for fused in (True, False):
         gru.fused = fused
@@ -184,19 +188,20 @@ def test_the_fused_edge_step_equals_gather_step_and_sum(outputs):
         torch.testing.assert_close(fused, plain, rtol=1e-5, atol=1e-5)
 
 
-@pytest.mark.parametrize("path", ["edge step", "sequence"])
+@pytest.mark.parametrize("path", ["edge step", "edge step, small graphs", "sequence"])
 def test_the_fused_kernels_give_the_same_bits_on_one_thread_and_on_two(path):
-    """The kernels split rows into units (whole graphs; chunks of 8 blocks) that write
-    disjoint outputs and add their weight gradients in unit order, so every output and
-    gradient is bitwise the same for any thread count. Sizes give several units, a
-    partial last block per graph and, for the sequence, a partial last chunk."""
+    """The kernels split rows into units (runs of whole graphs; chunks of 8 blocks) that
+    write disjoint outputs and add their weight gradients in unit order, so every output
+    and gradient is bitwise the same for any thread count. Sizes give several units, a
+    partial last block per graph, units of 3 small graphs with a partial last one and,
+    for the sequence, a partial last chunk."""
     from src.models.gru import EdgeGRU
 
     _needs_kernel()
     g = torch.Generator().manual_seed(2)
     gru = EdgeGRU(11, 6)
-    if path == "edge step":
-        n, e, b = 40, 150, 5
+    if path.startswith("edge step"):
+        n, e, b = (40, 150, 5) if path == "edge step" else (11, 20, 8)
         edges = EdgeIndex(torch.randint(0, n, (e,), generator=g), torch.randint(0, n, (e,), generator=g), n)
         inputs = [torch.randn(b, e, 18, generator=g), torch.randn(b, n, 2, 18, generator=g)]
         inputs.append(torch.randn(b, e, 6, generator=g))

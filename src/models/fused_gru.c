@@ -28,6 +28,9 @@
 #define H HIDDEN
 #define G (3 * H)
 #define SAVED (4 * H)
+#define JB (G % 8 == 0 ? 8 : G % 6 == 0 ? 6 : 3) /* independent sums in step_forward: a divisor of G */
+#define QUEUED 8 /* steps whose weight gradients are added at once (weight_grads) */
+#define KB (H % 8 == 0 ? 8 : H % 6 == 0 ? 6 : H % 4 == 0 ? 4 : H % 2 == 0 ? 2 : 1) /* the same in step_backward, of H */
 
 typedef float vf __attribute__((vector_size(LANES * sizeof(float))));
 typedef int32_t vi __attribute__((vector_size(LANES * sizeof(float))));
@@ -116,10 +119,17 @@ static inline void store_block(const vf *block, int64_t r0, int count, int width
 static inline void step_forward(const vf *gib, vf *hb, const float *w, const float *b, vf_unaligned *keep)
 {
     vf gh[G];
-    for (int j = 0; j < G; j++) {
-        gh[j] = splat(b[j]);
+    /* JB gate rows at a time, each its own chain over k: one chain alone waits on its
+     * add's latency at every k (4 x slower at H = 32); the sums' order is unchanged. */
+    for (int j0 = 0; j0 < G; j0 += JB) {
+        vf acc[JB];
+        for (int i = 0; i < JB; i++)
+            acc[i] = splat(b[j0 + i]);
         for (int k = 0; k < H; k++)
-            gh[j] += w[j * H + k] * hb[k];
+            for (int i = 0; i < JB; i++)
+                acc[i] += w[(j0 + i) * H + k] * hb[k];
+        for (int i = 0; i < JB; i++)
+            gh[j0 + i] = acc[i];
     }
     for (int k = 0; k < H; k++) {
         vf r = sigmoid(gib[k] + gh[k]);
@@ -135,13 +145,68 @@ static inline void step_forward(const vf *gib, vf *hb, const float *w, const flo
     }
 }
 
+/* The weights' gradients, per lane: each step's products are queued and added QUEUED
+ * steps at a time, so that dw_lanes (G x H vectors: 96 KB at H = 32, beyond the L1
+ * cache) is read and written once per QUEUED steps, not at every one. The sums run in
+ * the steps' order all the same. */
+typedef struct {
+    vf dw_lanes[G][H], db_lanes[G];
+    vf dgh[QUEUED][G], hb[QUEUED][H];
+    int queued;
+} weight_grads;
+
+static void grads_clear(weight_grads *wg)
+{
+    for (int j = 0; j < G; j++) {
+        wg->db_lanes[j] = splat(0.0f);
+        for (int k = 0; k < H; k++)
+            wg->dw_lanes[j][k] = splat(0.0f);
+    }
+    wg->queued = 0;
+}
+
+static void grads_add_queued(weight_grads *wg)
+{
+    for (int j = 0; j < G; j++) {
+        for (int k0 = 0; k0 < H; k0 += KB) {
+            vf acc[KB];
+            for (int i = 0; i < KB; i++)
+                acc[i] = wg->dw_lanes[j][k0 + i];
+            for (int q = 0; q < wg->queued; q++)
+                for (int i = 0; i < KB; i++)
+                    acc[i] += wg->dgh[q][j] * wg->hb[q][k0 + i];
+            for (int i = 0; i < KB; i++)
+                wg->dw_lanes[j][k0 + i] = acc[i];
+        }
+        for (int q = 0; q < wg->queued; q++)
+            wg->db_lanes[j] += wg->dgh[q][j];
+    }
+    wg->queued = 0;
+}
+
+/* The lanes' sums, into dw (3H x H) and db (3H). */
+static void grads_sum(weight_grads *wg, float *dw, float *db)
+{
+    grads_add_queued(wg);
+    for (int j = 0; j < G; j++) {
+        db[j] = 0.0f;
+        for (int k = 0; k < H; k++)
+            dw[j * H + k] = 0.0f;
+        for (int l = 0; l < LANES; l++) {
+            db[j] += wg->db_lanes[j][l];
+            for (int k = 0; k < H; k++)
+                dw[j * H + k] += wg->dw_lanes[j][k][l];
+        }
+    }
+}
+
 /* The step's backward pass: from the gradient of its output g (H) and its input state hb,
  * the gradient of the gate share dgib (3H) and, in dhb (H), of the input state; the
- * weights' gradients accumulate per lane. */
+ * weights' gradients go to wg. */
 static inline void step_backward(const vf *g, const vf *hb, const vf_unaligned *keep, const float *w, vf *dgib,
-                                 vf *dhb, vf (*dw_lanes)[H], vf *db_lanes)
+                                 vf *dhb, weight_grads *wg)
 {
-    vf dgh[G];
+    vf *dgh = wg->dgh[wg->queued];
     for (int k = 0; k < H; k++) {
         vf r = keep[k], z = keep[H + k], n = keep[2 * H + k], ghn = keep[3 * H + k];
         vf da = g[k] * (1.0f - z) * (1.0f - n * n);
@@ -150,37 +215,20 @@ static inline void step_backward(const vf *g, const vf *hb, const vf_unaligned *
         dgib[2 * H + k] = da;
         dgh[2 * H + k] = da * r;
         dhb[k] = g[k] * z;
+        wg->hb[wg->queued][k] = hb[k];
     }
-    for (int j = 0; j < G; j++) {
-        for (int k = 0; k < H; k++) {
-            dhb[k] += dgh[j] * w[j * H + k];
-            dw_lanes[j][k] += dgh[j] * hb[k];
-        }
-        db_lanes[j] += dgh[j];
+    for (int k0 = 0; k0 < H; k0 += KB) { /* KB state channels at a time, in registers (JB's reason) */
+        vf acc[KB];
+        for (int i = 0; i < KB; i++)
+            acc[i] = dhb[k0 + i];
+        for (int j = 0; j < G; j++)
+            for (int i = 0; i < KB; i++)
+                acc[i] += dgh[j] * w[j * H + k0 + i];
+        for (int i = 0; i < KB; i++)
+            dhb[k0 + i] = acc[i];
     }
-}
-
-static void clear_lanes(vf (*dw_lanes)[H], vf *db_lanes)
-{
-    for (int j = 0; j < G; j++) {
-        db_lanes[j] = splat(0.0f);
-        for (int k = 0; k < H; k++)
-            dw_lanes[j][k] = splat(0.0f);
-    }
-}
-
-static void sum_lanes(vf (*dw_lanes)[H], const vf *db_lanes, float *dw, float *db)
-{
-    for (int j = 0; j < G; j++) {
-        db[j] = 0.0f;
-        for (int k = 0; k < H; k++)
-            dw[j * H + k] = 0.0f;
-        for (int l = 0; l < LANES; l++) {
-            db[j] += db_lanes[j][l];
-            for (int k = 0; k < H; k++)
-                dw[j * H + k] += dw_lanes[j][k][l];
-        }
-    }
+    if (++wg->queued == QUEUED)
+        grads_add_queued(wg);
 }
 
 static inline vf_unaligned *kept(float *saved, int64_t index) { return (vf_unaligned *)(saved + index * SAVED * LANES); }
@@ -242,8 +290,9 @@ void gru_backward(int64_t threads, int64_t rows, int64_t steps, const float *gra
     const int64_t units = ceil_div(rows, CHUNK_ROWS);
 #pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && units > 1)
     for (int64_t u = 0; u < units; u++) {
-        vf g[H], hb[H], dgib[G], dhb[H], dw_lanes[G][H], db_lanes[G];
-        clear_lanes(dw_lanes, db_lanes);
+        vf g[H], hb[H], dgib[G], dhb[H];
+        weight_grads wg;
+        grads_clear(&wg);
         const int64_t end = chunk_end(u, rows);
         for (int64_t r0 = u * CHUNK_ROWS; r0 < end; r0 += LANES) {
             int count = end - r0 < LANES ? (int)(end - r0) : LANES;
@@ -257,13 +306,13 @@ void gru_backward(int64_t threads, int64_t rows, int64_t steps, const float *gra
                     load_block(out + (t - 1) * H, steps * H, r0, count, H, hb);
                 else
                     load_block(h0, H, r0, count, H, hb);
-                step_backward(g, hb, kept(saved, (r0 / LANES) * steps + t), w, dgib, dhb, dw_lanes, db_lanes);
+                step_backward(g, hb, kept(saved, (r0 / LANES) * steps + t), w, dgib, dhb, &wg);
                 store_block(dgib, r0, count, G, steps * G, dgi + t * G);
             }
             store_block(dhb, r0, count, H, H, dh0);
         }
         float *grads = unit_grads + u * UNIT_GRADS;
-        sum_lanes(dw_lanes, db_lanes, grads, grads + G * H);
+        grads_sum(&wg, grads, grads + G * H);
     }
     add_unit_grads(units, unit_grads, dw, db);
 }
@@ -311,47 +360,59 @@ void gru_edge_forward(int64_t threads, int64_t graphs, int64_t edges, int64_t no
 }
 
 /* Its backward pass, from the gradients of out (grad) and of summed (grad_summed):
- * d_edge_gates (rows, 3H), d_ends (graphs, nodes, 2, 3H), dh (rows, H), dw and db;
- * unit_grads: scratch of graphs * UNIT_GRADS floats. */
+ * d_edge_gates (rows, 3H), d_ends (graphs, nodes, 2, 3H), dh (rows, H), dw and db. The
+ * units of work are runs of whole graphs of CHUNK_BLOCKS blocks or more: a unit's
+ * weight gradients cost as much to clear and sum as a few blocks' to compute, which a
+ * unit per graph paid for every small graph (a beam's 20 edges: 3 blocks). unit_grads:
+ * scratch of edge_units(graphs, edges) * UNIT_GRADS floats. */
+static inline int64_t graphs_per_unit(int64_t edges) { return ceil_div(CHUNK_BLOCKS, ceil_div(edges, LANES)); }
+
+int64_t edge_units(int64_t graphs, int64_t edges) { return ceil_div(graphs, graphs_per_unit(edges)); }
+
 void gru_edge_backward(int64_t threads, int64_t graphs, int64_t edges, int64_t nodes, const int64_t *senders,
                        const int64_t *receivers, const float *grad, const float *grad_summed, const float *h,
                        const float *w, float *saved, float *d_edge_gates, float *d_ends, float *dh, float *dw,
                        float *db, float *unit_grads)
 {
-    const int64_t blocks = ceil_div(edges, LANES);
-#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && graphs > 1)
-    for (int64_t graph = 0; graph < graphs; graph++) {
-        vf g[H], hb[H], dgib[G], dhb[H], dw_lanes[G][H], db_lanes[G];
+    const int64_t blocks = ceil_div(edges, LANES), per_unit = graphs_per_unit(edges);
+    const int64_t units = edge_units(graphs, edges);
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && units > 1)
+    for (int64_t u = 0; u < units; u++) {
+        vf g[H], hb[H], dgib[G], dhb[H];
+        weight_grads wg;
         float rows_grad[LANES * H];
-        const float *graph_grad_summed = grad_summed + graph * nodes * H;
-        float *graph_d_ends = d_ends + graph * nodes * 2 * G;
-        clear_lanes(dw_lanes, db_lanes);
-        memset(graph_d_ends, 0, sizeof(float) * nodes * 2 * G);
-        for (int64_t e0 = 0; e0 < edges; e0 += LANES) {
-            const int64_t r0 = graph * edges + e0;
-            int count = edges - e0 < LANES ? (int)(edges - e0) : LANES;
-            for (int l = 0; l < count; l++) {
-                const float *own = grad + (r0 + l) * H, *at = graph_grad_summed + receivers[e0 + l] * H;
-                for (int k = 0; k < H; k++)
-                    rows_grad[l * H + k] = own[k] + at[k];
-            }
-            load_block(rows_grad, H, 0, count, H, g);
-            load_block(h, H, r0, count, H, hb);
-            step_backward(g, hb, kept(saved, graph * blocks + e0 / LANES), w, dgib, dhb, dw_lanes, db_lanes);
-            store_block(dgib, r0, count, G, G, d_edge_gates);
-            store_block(dhb, r0, count, H, H, dh);
-            for (int l = 0; l < count; l++) {
-                const float *share = d_edge_gates + (r0 + l) * G;
-                float *sender = graph_d_ends + senders[e0 + l] * 2 * G;
-                float *receiver = graph_d_ends + (receivers[e0 + l] * 2 + 1) * G;
-                for (int c = 0; c < G; c++) {
-                    sender[c] += share[c];
-                    receiver[c] += share[c];
+        grads_clear(&wg);
+        const int64_t last = (u + 1) * per_unit < graphs ? (u + 1) * per_unit : graphs;
+        for (int64_t graph = u * per_unit; graph < last; graph++) {
+            const float *graph_grad_summed = grad_summed + graph * nodes * H;
+            float *graph_d_ends = d_ends + graph * nodes * 2 * G;
+            memset(graph_d_ends, 0, sizeof(float) * nodes * 2 * G);
+            for (int64_t e0 = 0; e0 < edges; e0 += LANES) {
+                const int64_t r0 = graph * edges + e0;
+                int count = edges - e0 < LANES ? (int)(edges - e0) : LANES;
+                for (int l = 0; l < count; l++) {
+                    const float *own = grad + (r0 + l) * H, *at = graph_grad_summed + receivers[e0 + l] * H;
+                    for (int k = 0; k < H; k++)
+                        rows_grad[l * H + k] = own[k] + at[k];
+                }
+                load_block(rows_grad, H, 0, count, H, g);
+                load_block(h, H, r0, count, H, hb);
+                step_backward(g, hb, kept(saved, graph * blocks + e0 / LANES), w, dgib, dhb, &wg);
+                store_block(dgib, r0, count, G, G, d_edge_gates);
+                store_block(dhb, r0, count, H, H, dh);
+                for (int l = 0; l < count; l++) {
+                    const float *share = d_edge_gates + (r0 + l) * G;
+                    float *sender = graph_d_ends + senders[e0 + l] * 2 * G;
+                    float *receiver = graph_d_ends + (receivers[e0 + l] * 2 + 1) * G;
+                    for (int c = 0; c < G; c++) {
+                        sender[c] += share[c];
+                        receiver[c] += share[c];
+                    }
                 }
             }
         }
-        float *grads = unit_grads + graph * UNIT_GRADS;
-        sum_lanes(dw_lanes, db_lanes, grads, grads + G * H);
+        float *grads = unit_grads + u * UNIT_GRADS;
+        grads_sum(&wg, grads, grads + G * H);
     }
-    add_unit_grads(graphs, unit_grads, dw, db);
+    add_unit_grads(units, unit_grads, dw, db);
 }

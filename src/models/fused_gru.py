@@ -14,9 +14,9 @@ which the sparse products of ``EdgeIndex`` otherwise do as separate passes.
 
 The rows go through the kernel in blocks of ``LANES`` = 8, one AVX2 register of floats
 (on an AVX-512 Intel Xeon, 16-row blocks, one of its registers, made the plate's edge
-step 1.05-1.18 x slower forward and 1.26-1.32 x backward). They are split into units that write
-disjoint outputs (whole graphs; chunks of ``CHUNK_BLOCKS`` blocks), run on torch's
-``torch.get_num_threads()`` threads where torch's OpenMP runtime can be shared
+step 1.05-1.18 x slower forward and 1.26-1.32 x backward). They are split into units that
+write disjoint outputs (runs of whole graphs of ``CHUNK_BLOCKS`` blocks or more; chunks of
+that many blocks), run on torch's ``torch.get_num_threads()`` threads where torch's OpenMP runtime can be shared
 (``_openmp_flags``). Each unit sums its own weight gradients and the units' sums are
 added in order, so results are bitwise the same on any number of threads. Two threads
 took the plate's edge step from 125 to 75 us forward and from 235 to 150 us backward
@@ -86,6 +86,7 @@ def library(hidden: int) -> Kernel | None:
     for name, counts, pointers in KERNELS:
         getattr(lib, name).argtypes = [_count] * counts + [_pointer] * pointers
         getattr(lib, name).restype = None
+    lib.edge_units.argtypes, lib.edge_units.restype = [_count, _count], _count
     return lib
 
 
@@ -230,8 +231,8 @@ class _EdgeStep(torch.autograd.Function):
         d_h, d_weight, d_bias = torch.empty_like(h), torch.empty_like(weight), weight.new_empty(weight.shape[0])
         tensors = (edges.senders, edges.receivers, grad, grad_summed, h, weight, saved)
         outputs = (d_edge_gates, d_ends, d_h, d_weight, d_bias)
-        scratch = _unit_grads(weight, h.shape[0])  # named: a tensor only the map's tuple held would be freed
-        addresses = map(_address, (*tensors, *outputs, scratch))  # when the map is exhausted, before the call
+        scratch = _unit_grads(weight, ctx.kernel.edge_units(h.shape[0], h.shape[1]))  # named: a tensor only the
+        addresses = map(_address, (*tensors, *outputs, scratch))  # map's tuple held would be freed before the call
         ctx.kernel.gru_edge_backward(torch.get_num_threads(), h.shape[0], h.shape[1], edges.n_nodes, *addresses)
         return None, None, *outputs
 
