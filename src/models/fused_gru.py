@@ -26,11 +26,13 @@ The kernel is compiled here on first use, once per hidden size, with the C compi
 the machine (``$CC``, else ``cc``) for its own CPU, into the user's cache folder
 (``platformdirs``: ``~/.cache/piers-bench/kernels`` on Linux, ``$XDG_CACHE_HOME`` where
 set; compiling takes seconds), keyed by the source, compiler, flags and the CPU's
-instruction set. A folder that another user owns or can write to is never loaded from:
-a shared temporary folder would let anyone plant a library this process runs. Without a compiler, or
-for tensors it does not cover (not float32 on the CPU), callers get ``None`` from
-``library`` and use torch's operations; ``tests/test_models.py`` checks the two against
-each other in values and gradients.
+instruction set. Not a torch C++ extension, whose first build takes ~30 s (torch's headers)
+per hidden size, nor torch.compile, 1.2-3 x slower for the same step
+(docs/studies/compile_vs_fused.py, docs/performance.md). A folder that another user owns
+or can write to is never loaded from: a shared temporary folder would let anyone plant a
+library this process runs. Without a compiler, or for tensors it does not cover (not
+float32 on the CPU), callers get ``None`` from ``library`` and use torch's operations;
+``tests/test_models.py`` checks the two against each other in values and gradients.
 """
 
 from __future__ import annotations
