@@ -69,6 +69,8 @@ RUN_CONFIG_CASES = {
     "start too early": (["eval.starts=[1]"], "eval.starts=[1]: a rollout needs two recorded steps"),
     "validation start too early": (["train.val_starts=[1]"], "train.val_starts=[1]: a rollout needs two recorded"),
     "unknown feature": (["model.features.node=[stress]"], "model.features.node names 'stress'"),
+    "frame not an edge input": (["model.features.frame=[displacement]"],
+                                "model.features.frame names ['displacement'], which are not among model.features.edge"),
     "unknown nan policy": (["train.nonfinite=maybe"], "train.nonfinite='maybe': input should be 'stop' or 'skip'"),
     "zero batch": (["model.batch_size=0"], "model.batch_size=0: input should be greater than 0"),
     "seed not a number": (["seed=abc"], "seed='abc': input should be a valid integer"),

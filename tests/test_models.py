@@ -31,6 +31,8 @@ def inputs(b: int, w: int) -> StepInputs:
     [
         (Piers(9, 3, 6, 2, 3, hidden_size=6, node_size=9, width=32, layers=2, message_passing=1), 6),
         (Piers(9, 3, 6, 2, 3, hidden_size=6, node_size=9, width=32, layers=2, message_passing=3), 6),
+        (Piers(9, 3, 6, 2, 3, hidden_size=6, node_size=9, width=32, layers=2, message_passing=1, frame=[3, 4]), 6),
+        (Piers(9, 3, 6, 2, 3, hidden_size=6, node_size=9, width=32, layers=2, message_passing=3, frame=[0, 5]), 6),
         (EncodeProcessDecode(9, 3, 6, 2, 3, latent=32, width=32, layers=2, message_passing=2), 0),
     ],
 )
@@ -259,11 +261,14 @@ def test_without_a_compiler_the_gru_warns_once_and_runs_as_torch_operations(monk
         fused_gru.library.cache_clear()
 
 
-def test_piers_step_equals_the_plain_concatenated_gru_input():
+@pytest.mark.parametrize("frame", [[], [3, 4, 5]])
+def test_piers_step_equals_the_plain_concatenated_gru_input(frame):
     """The step's GRU gates, built from parts (edge share once, node shares at the nodes),
-    equal the library GRU on the concatenated edge and end-node inputs (Eq. 9)."""
+    equal the library GRU on the concatenated edge and end-node inputs (Eq. 9); with frame
+    columns, the node update also gets each receiver's sum of states times each of them."""
     torch.manual_seed(0)
-    net = Piers(9, 3, 6, 2, 3, hidden_size=6, node_size=9, width=32, layers=2, message_passing=3).double()
+    net = Piers(9, 3, 6, 2, 3, hidden_size=6, node_size=9, width=32, layers=2, message_passing=3, frame=frame)
+    net = net.double()
     x = inputs(2, 1)
     x = StepInputs(*(t[:, 0].double() for t in (x.node, x.force, x.edge, x.globals)), x.edges)
     h0 = torch.randn(2, E, 6, dtype=torch.float64)
@@ -273,7 +278,12 @@ def test_piers_step_equals_the_plain_concatenated_gru_input():
         for _ in range(net.message_passing):
             gru_in = torch.cat([x.edge, z[:, SENDERS], z[:, RECEIVERS]], -1).reshape(2 * E, 1, -1)
             h = torch.nn.GRU.forward(net.gru, gru_in, h.reshape(1, 2 * E, -1))[0].reshape(2, E, -1)
-            summed = torch.zeros(2, N, 6, dtype=h.dtype).index_add(1, RECEIVERS, h)
+            framed = torch.zeros(2, N, 6 * len(frame), dtype=h.dtype)
+            for e, r in enumerate(RECEIVERS.tolist()):  # edge by edge: h_c x_f summed over the edges into r
+                for c in range(6):
+                    for k, f in enumerate(frame):
+                        framed[:, r, c * len(frame) + k] += h[:, e, c] * x.edge[:, e, f]
+            summed = torch.cat([torch.zeros(2, N, 6, dtype=h.dtype).index_add(1, RECEIVERS, h), framed], -1)
             glob = x.globals[:, None].expand(2, N, 2)
             z = net.node_update(torch.cat([z, x.force, summed, glob], -1))
         return net.decoder(z), h
@@ -375,3 +385,14 @@ def test_mlp_runs_relu_in_place_and_copies_nothing_in_backward():
     with torch.no_grad(), Copies() as inference:
         torch.testing.assert_close(net(x), plain(x), rtol=0, atol=0)
     assert inference.relu_in_place == 2
+
+
+def test_frame_columns_are_the_named_features_columns_of_the_edge_input():
+    from src.common.errors import ConfigError
+    from src.models.module import frame_columns
+
+    sizes = {"prev_chord": 3, "chord": 3, "other": 2}
+    assert frame_columns(["chord"], ["prev_chord", "chord"], sizes) == [3, 4, 5]
+    assert frame_columns(["other", "prev_chord"], ["other", "chord", "prev_chord"], sizes) == [0, 1, 5, 6, 7]
+    with pytest.raises(ConfigError, match=r"model.features.frame names \['chord'\], which are not among"):
+        frame_columns(["chord"], ["prev_chord"], sizes)

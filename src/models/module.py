@@ -42,6 +42,16 @@ GROUPS = ("node", "force", "edge", "globals")
 log = logging.getLogger(__name__)
 
 
+def frame_columns(frame: list[str], edge: list[str], sizes: dict[str, int]) -> list[int]:
+    """The columns of the edge input (features ``edge``, of ``sizes`` channels each) that
+    hold the features ``frame``, which must be among them."""
+    missing = [n for n in frame if n not in edge]
+    if missing:
+        raise ConfigError(f"model.features.frame names {missing}, which are not among model.features.edge={edge}")
+    starts = dict(zip(edge, np.cumsum([0] + [sizes[n] for n in edge]).tolist()))
+    return [starts[n] + k for n in frame for k in range(sizes[n])]
+
+
 class SimulatorModule(L.LightningModule):
     def __init__(
         self,
@@ -85,6 +95,8 @@ class SimulatorModule(L.LightningModule):
         # What the network is built for: its input groups' and its output's channels.
         self.io_sizes = {f"{g}_in": sizes[g] for g in ("node", "force", "edge")} | {"global_in": sizes["globals"]}
         self.io_sizes["out"] = spec.OUTPUT_SIZE + sum(spec.EXTRA_TARGETS[t] for t in self.targets)
+        if "frame" in features:  # a network that takes them (Piers): the edge input's columns of these features
+            self.io_sizes["frame"] = frame_columns(list(features["frame"] or []), self.features["edge"], tables["edge"])
         self.net = instantiate(net_cfg, **self.io_sizes)
         if nonfinite not in ("stop", "skip"):
             raise ConfigError(f"train.nonfinite={nonfinite!r} is unknown; expected stop or skip")

@@ -5,7 +5,9 @@ internal forces, standardised) from the edge input and the states of its sender
 and receiver (Eq. 9; loads are left out there), the updated hidden states are summed
 at the receivers, and an MLP updates each node from its state, its loads, that sum
 and the global attributes (Eq. 10). After the last step an MLP decodes node
-accelerations (Eq. 11). The hidden state carries over to the next time step.
+accelerations (Eq. 11). The hidden state carries over to the next time step. With
+``frame`` columns of the edge input (the beam's chord), the node update also gets the
+sums of the hidden states times each of them (``_messages``): not in the paper.
 
 The raw edge input E(n) enters every message-passing step (Eq. 9); Algorithm 1's
 overwrite of E by the GRU output would feed the hidden state in twice.
@@ -17,6 +19,8 @@ decoder over all steps at once; with more steps only the message passing loops o
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import torch
 from torch import nn
@@ -41,13 +45,16 @@ class Piers(nn.Module):
         layers: int,
         message_passing: int,
         fused_gru: bool = True,
+        frame: Sequence[int] = (),
     ) -> None:
         super().__init__()
         # The node update outputs node_size channels that replace the node state; when
         # the raw node input has another size a linear map brings it to node_size.
         self.encode = nn.Identity() if node_in == node_size else nn.Linear(node_in, node_size)
         self.gru = EdgeGRU(edge_in + 2 * node_size, hidden_size, fused_gru)
-        self.node_update = mlp(node_size + force_in + hidden_size + global_in, width, layers, node_size)
+        self.frame = list(frame)
+        messages = hidden_size * (1 + len(self.frame))
+        self.node_update = mlp(node_size + force_in + messages + global_in, width, layers, node_size)
         self.decoder = mlp(node_size, width, layers, out)
         self.hidden_size = hidden_size
         self.node_size = node_size
@@ -56,10 +63,10 @@ class Piers(nn.Module):
 
     def activation_size(self, n_nodes: int, n_edges: int, steps: int = 1) -> int:
         """Entries of one graph's largest activation in a pass over ``steps`` steps: the
-        MLPs' widest layer on the nodes, or the GRU's gates on the edges, for all steps at
-        once (``unroll`` encodes, decodes and, with one message-passing step, updates the
-        nodes over the whole window)."""
-        return max(n_nodes * self.width, n_edges * 3 * self.hidden_size) * steps
+        MLPs' widest layer on the nodes, or on the edges the GRU's gates or the states
+        times the frame columns, for all steps at once (``unroll`` encodes, decodes and,
+        with one message-passing step, updates the nodes over the whole window)."""
+        return max(n_nodes * self.width, n_edges * max(3, len(self.frame)) * self.hidden_size) * steps
 
     def step(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """One time step: ``hidden (B, E, hidden_size)`` -> accelerations, new hidden."""
@@ -75,7 +82,7 @@ class Piers(nn.Module):
         z = self.encode(x.node)
         if self.message_passing == 1:
             sequence = self._edge_sequence(x, z, hidden)  # (B, W, E, hidden)
-            z = self._node_update(x, z, x.edges.aggregate(sequence))
+            z = self._node_update(x, z, self._messages(x, sequence, x.edges.aggregate(sequence)))
             return self.decoder(z), sequence[:, -1]
         edge_gates, ends_w = self._edge_gates(x.edge.transpose(0, 1))  # time first: each step's is contiguous
         states = []
@@ -101,8 +108,20 @@ class Piers(nn.Module):
         for _ in range(self.message_passing):
             ends = torch.matmul(z, ends_w.t()).unflatten(-1, (2, -1))  # (B, N, 2, 3 hidden)
             hidden, summed = self.gru.edge_step(edge_gates, ends, hidden, x.edges)
-            z = self._node_update(x, z, summed)
+            z = self._node_update(x, z, self._messages(x, hidden, summed))
         return z, hidden
+
+    def _messages(self, x: StepInputs, hidden: torch.Tensor, summed: torch.Tensor) -> torch.Tensor:
+        """What the node update receives from the edges: the sums of their hidden states
+        and, with ``frame`` columns of the edge input, the sums of the states times each
+        of them. An element's forces are in its own frame and the node's acceleration in
+        the world's: a sum of plain states cannot turn each element's forces by its chord
+        before adding them, the products give the node update's first layer what it
+        needs to (N cos - V sin, ...); works with or without a time axis."""
+        if not self.frame:
+            return summed
+        framed = (hidden[..., None] * x.edge[..., None, self.frame]).flatten(-2)
+        return torch.cat([summed, x.edges.aggregate(framed)], dim=-1)
 
     def _edge_sequence(self, x: StepInputs, z: torch.Tensor, hidden: torch.Tensor) -> torch.Tensor:
         """Eq. 9 over a window, ``(B, W, E, .)`` inputs, by the library GRU's time loop: the

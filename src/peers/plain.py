@@ -5,6 +5,8 @@ sparse incidence products, no batch grouping. The same equations and parameters 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import torch
 from torch import nn
 
@@ -29,11 +31,14 @@ def sum_at_receivers(values: torch.Tensor, receivers: torch.Tensor, n_nodes: int
 
 class PlainPiers(nn.Module):
     def __init__(self, node_in: int, force_in: int, edge_in: int, global_in: int, out: int, hidden_size: int,
-                 node_size: int, width: int, layers: int, message_passing: int, **_: object) -> None:
+                 node_size: int, width: int, layers: int, message_passing: int, frame: Sequence[int] = (),
+                 **_: object) -> None:
         super().__init__()
         self.encode = nn.Identity() if node_in == node_size else nn.Linear(node_in, node_size)
         self.gru = nn.GRUCell(edge_in + 2 * node_size, hidden_size)
-        self.node_update = mlp(node_size + force_in + hidden_size + global_in, width, layers, node_size)
+        self.frame = list(frame)
+        self.node_update = mlp(node_size + force_in + hidden_size * (1 + len(self.frame)) + global_in, width, layers,
+                               node_size)
         self.decoder = mlp(node_size, width, layers, out)
         self.hidden_size, self.message_passing = hidden_size, message_passing
 
@@ -45,7 +50,8 @@ class PlainPiers(nn.Module):
         for _ in range(self.message_passing):
             gru_in = torch.cat([x.edge, z[:, senders], z[:, receivers]], dim=-1)
             hidden = self.gru(gru_in.reshape(b * e, -1), hidden.reshape(b * e, -1)).reshape(b, e, -1)
-            summed = sum_at_receivers(hidden, receivers, z.shape[1])
+            messages = torch.cat([hidden, (hidden[..., None] * x.edge[..., None, self.frame]).flatten(-2)], dim=-1)
+            summed = sum_at_receivers(messages, receivers, z.shape[1])
             z = self.node_update(torch.cat([z, x.force, summed, glob], dim=-1))
         return self.decoder(z), hidden
 

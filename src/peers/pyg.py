@@ -6,6 +6,8 @@ add aggregation. The same equations and parameters as ours."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import torch
 from torch import nn
 from torch_geometric.nn import MessagePassing
@@ -80,11 +82,14 @@ class PygEncodeProcessDecode(nn.Module):
 
 class PygPiers(nn.Module):
     def __init__(self, node_in: int, force_in: int, edge_in: int, global_in: int, out: int, hidden_size: int,
-                 node_size: int, width: int, layers: int, message_passing: int, **_: object) -> None:
+                 node_size: int, width: int, layers: int, message_passing: int, frame: Sequence[int] = (),
+                 **_: object) -> None:
         super().__init__()
         self.encode = nn.Identity() if node_in == node_size else nn.Linear(node_in, node_size)
         self.gru = nn.GRUCell(edge_in + 2 * node_size, hidden_size)
-        self.node_update = mlp(node_size + force_in + hidden_size + global_in, width, layers, node_size)
+        self.frame = list(frame)
+        self.node_update = mlp(node_size + force_in + hidden_size * (1 + len(self.frame)) + global_in, width, layers,
+                               node_size)
         self.decoder = mlp(node_size, width, layers, out)
         self.sum = SumAtReceivers()
         self.hidden_size, self.message_passing = hidden_size, message_passing
@@ -99,7 +104,8 @@ class PygPiers(nn.Module):
         h = hidden.reshape(b * x.edges.n_edges, -1)
         for _ in range(self.message_passing):
             h = self.gru(torch.cat([edge, z[sender], z[receiver]], dim=-1), h)
-            z = self.node_update(torch.cat([z, force, self.sum(edge_index, h, b * n), glob], dim=-1))
+            messages = torch.cat([h, (h[:, :, None] * edge[:, None, self.frame]).flatten(1)], dim=-1)
+            z = self.node_update(torch.cat([z, force, self.sum(edge_index, messages, b * n), glob], dim=-1))
         return self.decoder(z).reshape(b, n, -1), h.reshape(b, x.edges.n_edges, -1)
 
     def unroll(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
