@@ -158,7 +158,8 @@ def test_a_models_settings_follow_the_scene_and_scale_and_the_command_line_wins(
     assert (model().window, model().batch_size, model().net.message_passing) == (50, 12, 2)  # the beam, default scale
     assert (model("scale=paper").window, model("scale=paper").batch_size) == (1000, 1)
     # the messages turned by the chord on the beam, as the paper's Piers does not at its own scale
-    assert [list(model(*o).features.frame) for o in ([], ["scale=paper"], ["data=plate"])] == [["chord"], [], []]
+    frames = [dict(model(*o).features.frame) for o in ([], ["scale=paper"], ["data=plate"])]
+    assert frames == [{"chord": [0, 1]}, {}, {}]
     assert model("data=plate").net.message_passing == 5 and model("data=plate", "scale=paper").net.message_passing == 20
     assert list(model("data=cloth").features.node) == ["velocity", "node_type"]
     assert model("data=plate", "model.window=7").window == 7

@@ -392,7 +392,9 @@ def test_frame_columns_are_the_named_features_columns_of_the_edge_input():
     from src.models.module import frame_columns
 
     sizes = {"prev_chord": 3, "chord": 3, "other": 2}
-    assert frame_columns(["chord"], ["prev_chord", "chord"], sizes) == [3, 4, 5]
-    assert frame_columns(["other", "prev_chord"], ["other", "chord", "prev_chord"], sizes) == [0, 1, 5, 6, 7]
+    assert frame_columns({"chord": [0, 1]}, ["prev_chord", "chord"], sizes) == [3, 4]
+    assert frame_columns({"other": None, "prev_chord": [2]}, ["other", "chord", "prev_chord"], sizes) == [0, 1, 7]
     with pytest.raises(ConfigError, match=r"model.features.frame names \['chord'\], which are not among"):
-        frame_columns(["chord"], ["prev_chord"], sizes)
+        frame_columns({"chord": None}, ["prev_chord"], sizes)
+    with pytest.raises(ConfigError, match=r"model.features.frame.chord=\[3\]: chord has channels 0 to 2"):
+        frame_columns({"chord": [3]}, ["chord"], sizes)

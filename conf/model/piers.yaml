@@ -9,8 +9,9 @@ features:                                # what the network sees (Tables A1-A3),
   force: ${setting:features.force}       # loads, used in the node update only (Eq. 5: Ve)
   edge: ${setting:features.edge}
   globals: ${setting:features.globals}
-  frame: ${setting:features.frame}       # edge inputs that multiply the hidden states summed at the nodes
-                                         # (src/models/piers.py _messages): not in the paper
+  frame: ${setting:features.frame}       # {edge feature: its channels, null = all}: they multiply the hidden
+                                         # states summed at the nodes (src/models/piers.py _messages); not
+                                         # in the paper
 loads_through_mass: ${setting:loads_through_mass}   # a(n) = M^-1 F(n) + the learned rest (src/graphs/fixed.py)
 amplitude:                               # reversible instance normalisation (src/models/module.py step_inputs):
   features: ${setting:amplitude_features}   # these inputs divided by each graph's own amplitude, the
@@ -52,7 +53,7 @@ settings:
     amplitude_features: []
     amplitude_loss_power: 0
     hidden_size: 6                       # the paper's: the six element end forces
-    features: {frame: []}
+    features: {frame: {}}
   beam:                                  # docs/learning_study.md
     hidden_size: 32                      # 6 bounded GRU channels are too narrow (1-step 0.33 -> 0.22 x)
     window: 50                           # 1000 in the paper (beam@paper): a 2-core budget
@@ -65,10 +66,10 @@ settings:
       force: [external_force]
       edge: [prev_chord, chord]          # (cos, sin, dl) at n-1 and n
       globals: [gravity, dt]
-      frame: [chord]                     # element forces turned into the nodes' frame: 1-step and
-                                         # 100-step -15 % (docs/learning_study.md)
+      frame: {chord: [0, 1]}             # its (cos, sin): each element's forces turned into the world's
+                                         # frame before the sum (docs/learning_study.md)
   beam@paper: {window: 1000, batch_size: 1, hidden_size: 6, noise_std: 0.0, loads_through_mass: false,
-               features: {node: [prev_displacement, displacement, boundary], frame: []}}
+               features: {node: [prev_displacement, displacement, boundary], frame: {}}}
   beam@tiny: {window: 10, batch_size: 4}
   plate:                                 # Table A2: 20-step windows
     window: 20

@@ -42,14 +42,20 @@ GROUPS = ("node", "force", "edge", "globals")
 log = logging.getLogger(__name__)
 
 
-def frame_columns(frame: list[str], edge: list[str], sizes: dict[str, int]) -> list[int]:
+def frame_columns(frame: dict[str, list[int] | None], edge: list[str], sizes: dict[str, int]) -> list[int]:
     """The columns of the edge input (features ``edge``, of ``sizes`` channels each) that
-    hold the features ``frame``, which must be among them."""
+    hold ``frame``'s channels: per feature, the listed ones (null: all of them)."""
     missing = [n for n in frame if n not in edge]
     if missing:
         raise ConfigError(f"model.features.frame names {missing}, which are not among model.features.edge={edge}")
     starts = dict(zip(edge, np.cumsum([0] + [sizes[n] for n in edge]).tolist()))
-    return [starts[n] + k for n in frame for k in range(sizes[n])]
+    columns = []
+    for name, channels in frame.items():
+        channels = list(range(sizes[name])) if channels is None else list(channels)
+        if not all(0 <= c < sizes[name] for c in channels):
+            raise ConfigError(f"model.features.frame.{name}={channels}: {name} has channels 0 to {sizes[name] - 1}")
+        columns += [starts[name] + c for c in channels]
+    return columns
 
 
 class SimulatorModule(L.LightningModule):
@@ -96,7 +102,7 @@ class SimulatorModule(L.LightningModule):
         self.io_sizes = {f"{g}_in": sizes[g] for g in ("node", "force", "edge")} | {"global_in": sizes["globals"]}
         self.io_sizes["out"] = spec.OUTPUT_SIZE + sum(spec.EXTRA_TARGETS[t] for t in self.targets)
         if "frame" in features:  # a network that takes them (Piers): the edge input's columns of these features
-            self.io_sizes["frame"] = frame_columns(list(features["frame"] or []), self.features["edge"], tables["edge"])
+            self.io_sizes["frame"] = frame_columns(dict(features["frame"] or {}), self.features["edge"], tables["edge"])
         self.net = instantiate(net_cfg, **self.io_sizes)
         if nonfinite not in ("stop", "skip"):
             raise ConfigError(f"train.nonfinite={nonfinite!r} is unknown; expected stop or skip")
