@@ -28,6 +28,11 @@ from src.models.rollout import one_step  # noqa: E402
 DOFS = ("x", "y", "rotation")
 
 
+def show(label: str, dofs: np.ndarray, nodes: np.ndarray) -> None:
+    per_dof = " ".join(f"{v:.2e}" for v in dofs)
+    print(f"{label:<20} {per_dof}   nodes (x 1e-5): {' '.join(f'{v * 1e5:.1f}' for v in nodes)}")
+
+
 def per_channel(error: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """RMSE of ``(R, T, N, D)`` errors per degree of freedom and per node."""
     return np.sqrt((error**2).mean(axis=(0, 1, 2))), np.sqrt((error**2).mean(axis=(0, 1, 3)))
@@ -53,13 +58,11 @@ def main() -> None:
             dm.setup()
             test = dm.trajectories("test")
             d = test.displacement.numpy()
-            dofs, nodes = per_channel(d[:, 3:] - (2 * d[:, 2:-1] - d[:, 1:-2]))
-            print(f"{'zero acceleration':<20} {np.array2string(dofs, precision=2)}  {np.round(nodes * 1e5, 1)} e-5")
+            show("zero acceleration", *per_channel(d[:, 3:] - (2 * d[:, 2:-1] - d[:, 1:-2])))
         best = run / "checkpoints" / metrics["best_checkpoint"]
         module = SimulatorModule.load_from_checkpoint(best, map_location="cpu")
         module.attach(dm.graph, dm.statistics)
-        dofs, nodes = per_channel((one_step(module, test)[0] - test.displacement[:, 3:]).numpy())
-        print(f"{metrics['label']:<20} {np.array2string(dofs, precision=2)}  {np.round(nodes * 1e5, 1)} e-5")
+        show(metrics["label"], *per_channel((one_step(module, test)[0] - test.displacement[:, 3:]).numpy()))
 
 
 if __name__ == "__main__":
