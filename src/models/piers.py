@@ -114,14 +114,15 @@ class Piers(nn.Module):
     def _messages(self, x: StepInputs, hidden: torch.Tensor, summed: torch.Tensor) -> torch.Tensor:
         """What the node update receives from the edges: the sums of their hidden states
         and, with ``frame`` columns of the edge input, the sums of the states times each
-        of them. An element's forces are in its own frame and the node's acceleration in
+        of them (one sum over both: a second sum and a concatenation cost the beam's
+        training 5 % more). An element's forces are in its own frame and the node's acceleration in
         the world's: a sum of plain states cannot turn each element's forces by its chord
         before adding them, the products give the node update's first layer what it
         needs to (N cos - V sin, ...); works with or without a time axis."""
         if not self.frame:
             return summed
         framed = (hidden[..., None] * x.edge[..., None, self.frame]).flatten(-2)
-        return torch.cat([summed, x.edges.aggregate(framed)], dim=-1)
+        return x.edges.aggregate(torch.cat([hidden, framed], dim=-1))
 
     def _edge_sequence(self, x: StepInputs, z: torch.Tensor, hidden: torch.Tensor) -> torch.Tensor:
         """Eq. 9 over a window, ``(B, W, E, .)`` inputs, by the library GRU's time loop: the
