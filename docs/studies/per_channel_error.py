@@ -22,6 +22,7 @@ sys.path.insert(0, str(ROOT))
 from omegaconf import OmegaConf  # noqa: E402
 
 from src.data.datamodule import TrajectoryDataModule  # noqa: E402
+from src.metrics import zero_acceleration_one_step  # noqa: E402
 from src.models.module import SimulatorModule  # noqa: E402
 from src.models.rollout import one_step  # noqa: E402
 
@@ -57,12 +58,12 @@ def main() -> None:
             dm = TrajectoryDataModule(cfg.data, str(options.data_dir), 1, 1, 1, ["test"])
             dm.setup()
             test = dm.trajectories("test")
-            d = test.displacement.numpy()
-            show("zero acceleration", *per_channel(d[:, 3:] - (2 * d[:, 2:-1] - d[:, 1:-2])))
+            truth = test.displacement[:, 3:]
+            show("zero acceleration", *per_channel((zero_acceleration_one_step(test.displacement) - truth).numpy()))
         best = run / "checkpoints" / metrics["best_checkpoint"]
         module = SimulatorModule.load_from_checkpoint(best, map_location="cpu")
         module.attach(dm.graph, dm.statistics)
-        show(metrics["label"], *per_channel((one_step(module, test)[0] - test.displacement[:, 3:]).numpy()))
+        show(metrics["label"], *per_channel((one_step(module, test)[0] - truth).numpy()))
 
 
 if __name__ == "__main__":

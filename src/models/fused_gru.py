@@ -16,8 +16,8 @@ The rows go through the kernel in blocks of ``LANES`` = 8, one AVX2 register of 
 (on an AVX-512 Intel Xeon, 16-row blocks, one of its registers, made the plate's edge
 step 1.05-1.18 x slower forward and 1.26-1.32 x backward). They are split into units that
 write disjoint outputs (runs of whole graphs of ``CHUNK_BLOCKS`` blocks or more; chunks of
-that many blocks), run on torch's ``torch.get_num_threads()`` threads where torch's OpenMP runtime can be shared
-(``_openmp_flags``). Each unit sums its own weight gradients and the units' sums are
+that many blocks), run on torch's ``torch.get_num_threads()`` threads where torch's OpenMP
+runtime can be shared (``_openmp_flags``). Each unit sums its own weight gradients and the units' sums are
 added in order, so results are bitwise the same on any number of threads. Two threads
 took the plate's edge step from 125 to 75 us forward and from 235 to 150 us backward
 (Intel Xeon, AVX-512, 16-row blocks then), and to 114 and 121 us on an AMD EPYC (AVX2).
@@ -233,8 +233,9 @@ class _EdgeStep(torch.autograd.Function):
         d_h, d_weight, d_bias = torch.empty_like(h), torch.empty_like(weight), weight.new_empty(weight.shape[0])
         tensors = (edges.senders, edges.receivers, grad, grad_summed, h, weight, saved)
         outputs = (d_edge_gates, d_ends, d_h, d_weight, d_bias)
-        scratch = _unit_grads(weight, ctx.kernel.edge_units(h.shape[0], h.shape[1]))  # named: a tensor only the
-        addresses = map(_address, (*tensors, *outputs, scratch))  # map's tuple held would be freed before the call
+        # named: a tensor only the map's tuple held would be freed when the map is exhausted, before the call
+        scratch = _unit_grads(weight, ctx.kernel.edge_units(h.shape[0], h.shape[1]))
+        addresses = map(_address, (*tensors, *outputs, scratch))
         ctx.kernel.gru_edge_backward(torch.get_num_threads(), h.shape[0], h.shape[1], edges.n_nodes, *addresses)
         return None, None, *outputs
 

@@ -66,7 +66,7 @@ class Piers(nn.Module):
         MLPs' widest layer on the nodes, or on the edges the GRU's gates or the states
         times the frame columns, for all steps at once (``unroll`` encodes, decodes and,
         with one message-passing step, updates the nodes over the whole window)."""
-        return max(n_nodes * self.width, n_edges * max(3, len(self.frame)) * self.hidden_size) * steps
+        return max(n_nodes * self.width, n_edges * max(3, 1 + len(self.frame)) * self.hidden_size) * steps
 
     def step(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """One time step: ``hidden (B, E, hidden_size)`` -> accelerations, new hidden."""
@@ -82,7 +82,7 @@ class Piers(nn.Module):
         z = self.encode(x.node)
         if self.message_passing == 1:
             sequence = self._edge_sequence(x, z, hidden)  # (B, W, E, hidden)
-            z = self._node_update(x, z, self._messages(x, sequence, x.edges.aggregate(sequence)))
+            z = self._node_update(x, z, self._messages(x, sequence))
             return self.decoder(z), sequence[:, -1]
         edge_gates, ends_w = self._edge_gates(x.edge.transpose(0, 1))  # time first: each step's is contiguous
         states = []
@@ -111,16 +111,17 @@ class Piers(nn.Module):
             z = self._node_update(x, z, self._messages(x, hidden, summed))
         return z, hidden
 
-    def _messages(self, x: StepInputs, hidden: torch.Tensor, summed: torch.Tensor) -> torch.Tensor:
+    def _messages(self, x: StepInputs, hidden: torch.Tensor, summed: torch.Tensor | None = None) -> torch.Tensor:
         """What the node update receives from the edges: the sums of their hidden states
-        and, with ``frame`` columns of the edge input, the sums of the states times each
-        of them (one sum over both: a second sum and a concatenation cost the beam's
-        training 5 % more). An element's forces are in its own frame and the node's acceleration in
-        the world's: a sum of plain states cannot turn each element's forces by its chord
-        before adding them, the products give the node update's first layer what it
-        needs to (N cos - V sin, ...); works with or without a time axis."""
+        (``summed`` where the caller has them) and, with ``frame`` columns of the edge
+        input, the sums of the states times each of them, in one sum over both (a second
+        sum and a concatenation cost the beam's training 5 % more). An element's forces
+        are in its own frame and the node's acceleration in the world's: a sum of plain
+        states cannot turn each element's forces by its chord before adding them, the
+        products give the node update's first layer what it needs to (N cos - V sin, ...);
+        works with or without a time axis."""
         if not self.frame:
-            return summed
+            return x.edges.aggregate(hidden) if summed is None else summed
         framed = (hidden[..., None] * x.edge[..., None, self.frame]).flatten(-2)
         return x.edges.aggregate(torch.cat([hidden, framed], dim=-1))
 
