@@ -158,14 +158,16 @@ torch operations put it, in its own row only."""
     assert out[1, 5].isnan().any() and out[:, :5].isfinite().all() and out[:, 6:].isfinite().all()
 
 
+@pytest.mark.parametrize("frame", ["none", "data", "learned"])
 @pytest.mark.parametrize("hidden", [5, 6, 32])
 @pytest.mark.parametrize("outputs", ["both", "sums only"])
-def test_the_fused_edge_step_equals_gather_step_and_sum(outputs, hidden):
+def test_the_fused_edge_step_equals_gather_step_and_sum(outputs, hidden, frame):
     """``edge_step`` by the kernel equals the gather of the end nodes' gate shares, the
-    torch step and the sum at the receivers, in values and gradients; with the new
-    states unused (the last message-passing step of a window) their gradient is None.
-    Four graphs of 3 blocks: units of 3 graphs, the last one partial; 32 channels: the
-    gate products in chains of 8."""
+    torch step and the sum at the receivers (``receiver_sums``, with frame columns the
+    states' products too), in values and gradients, the frame's where it asks for one;
+    with the new states unused (the last message-passing step of a window) their
+    gradient is None. Four graphs of 3 blocks: units of 3 graphs, the last one partial;
+    32 channels: the gate products in chains of 8."""
     from src.models.gru import EdgeGRU
 
     _needs_kernel()
@@ -176,16 +178,22 @@ def test_the_fused_edge_step_equals_gather_step_and_sum(outputs, hidden):
     edge_gates = torch.randn(b, e, 3 * hidden, generator=g, requires_grad=True)
     ends = torch.randn(b, n, 2, 3 * hidden, generator=g, requires_grad=True)
     h = torch.randn(b, e, hidden, generator=g, requires_grad=True)
-    weights = torch.randn(b, e, hidden, generator=g), torch.randn(b, n, hidden, generator=g)
+    columns = None if frame == "none" else torch.randn(b, e, 3, generator=g, requires_grad=frame == "learned")
+    width = hidden * (1 if columns is None else 4)
+    weights = torch.randn(b, e, hidden, generator=g), torch.randn(b, n, width, generator=g)
     results = []
     for fused in (True, False):
         gru.fused = fused
         gru.zero_grad()
         edge_gates.grad = ends.grad = h.grad = None
-        new, summed = gru.edge_step(edge_gates, ends, h, edges)
+        if columns is not None:
+            columns.grad = None
+        new, summed = gru.edge_step(edge_gates, ends, h, edges, columns)
+        assert summed.shape == (b, n, width)
         loss = (summed * weights[1]).sum() + ((new * weights[0]).sum() if outputs == "both" else 0)
         loss.backward()
-        results.append([new, summed, edge_gates.grad, ends.grad, h.grad, gru.weight_hh_l0.grad, gru.bias_hh_l0.grad])
+        grads = [edge_gates.grad, ends.grad, h.grad, gru.weight_hh_l0.grad, gru.bias_hh_l0.grad]
+        results.append([new, summed, *grads, None if columns is None else columns.grad])
     for fused, plain in zip(*results):
         torch.testing.assert_close(fused, plain, rtol=1e-5, atol=1e-5)
 
@@ -207,7 +215,8 @@ def test_the_fused_kernels_give_the_same_bits_on_one_thread_and_on_two(path):
         edges = EdgeIndex(torch.randint(0, n, (e,), generator=g), torch.randint(0, n, (e,), generator=g), n)
         inputs = [torch.randn(b, e, 18, generator=g), torch.randn(b, n, 2, 18, generator=g)]
         inputs.append(torch.randn(b, e, 6, generator=g))
-        run = lambda a, c, h: gru.edge_step(a, c, h, edges)  # noqa: E731
+        frame = torch.randn(b, e, 2, generator=g)
+        run = lambda a, c, h: gru.edge_step(a, c, h, edges, frame)  # noqa: E731
     else:
         inputs = [torch.randn(300, 4, 11, generator=g), torch.randn(1, 300, 6, generator=g)]
         run = gru.forward

@@ -10,7 +10,7 @@ features:                                # what the network sees (Tables A1-A3),
   edge: ${setting:features.edge}
   globals: ${setting:features.globals}
   frame: ${setting:features.frame}       # {edge feature: its channels, null = all}: they multiply the hidden
-                                         # states summed at the nodes (src/models/piers.py _messages); not
+                                         # states summed at the nodes (src/models/gru.py receiver_sums); not
                                          # in the paper
 loads_through_mass: ${setting:loads_through_mass}   # a(n) = M^-1 F(n) + the learned rest (src/graphs/fixed.py)
 amplitude:                               # reversible instance normalisation (src/models/module.py step_inputs):

@@ -320,22 +320,25 @@ void gru_backward(int64_t threads, int64_t rows, int64_t steps, const float *gra
 /* One step on the directed edges of `graphs` graphs of `nodes` nodes and `edges` edges
  * (senders[e] -> receivers[e]), rows graph-major: the gate share of edge e is its own,
  * edge_gates (rows, 3H), plus its sender's and its receiver's, ends (graphs, nodes, 2,
- * 3H) channels 0 and 1; out (rows, H) the new states and summed (graphs, nodes, H) their
- * sums at the receivers. One pass for what would be a gather, an add, the step and a
- * scatter. Each graph's edges start a block of their own; saved: NULL or graphs *
- * ceil(edges / LANES) * SAVED * LANES floats. */
-void gru_edge_forward(int64_t threads, int64_t graphs, int64_t edges, int64_t nodes, const int64_t *senders,
-                      const int64_t *receivers, const float *edge_gates, const float *ends, const float *h,
-                      const float *w, const float *b, float *out, float *summed, float *saved)
+ * 3H) channels 0 and 1; out (rows, H) the new states and summed (graphs, nodes, H (1 +
+ * frames)) their sums at the receivers: the states, then with frame (rows, frames) the
+ * states times each of its columns, channel k's products at H + k frames + f (Piers'
+ * frame products, piers.py). One pass for what would be a gather, an add, the step and a
+ * scatter (and a product and a second scatter). Each graph's edges start a block of
+ * their own; saved: NULL or graphs * ceil(edges / LANES) * SAVED * LANES floats. */
+void gru_edge_forward(int64_t threads, int64_t graphs, int64_t edges, int64_t nodes, int64_t frames,
+                      const int64_t *senders, const int64_t *receivers, const float *edge_gates, const float *ends,
+                      const float *h, const float *w, const float *b, const float *frame, float *out, float *summed,
+                      float *saved)
 {
-    const int64_t blocks = ceil_div(edges, LANES);
+    const int64_t blocks = ceil_div(edges, LANES), width = H * (1 + frames);
 #pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && graphs > 1)
     for (int64_t graph = 0; graph < graphs; graph++) {
         vf hb[H], gib[G];
         float rows_gates[LANES * G];
         const float *graph_ends = ends + graph * nodes * 2 * G;
-        float *graph_summed = summed + graph * nodes * H;
-        memset(graph_summed, 0, sizeof(float) * nodes * H);
+        float *graph_summed = summed + graph * nodes * width;
+        memset(graph_summed, 0, sizeof(float) * nodes * width);
         for (int64_t e0 = 0; e0 < edges; e0 += LANES) {
             const int64_t r0 = graph * edges + e0;
             int count = edges - e0 < LANES ? (int)(edges - e0) : LANES;
@@ -351,16 +354,21 @@ void gru_edge_forward(int64_t threads, int64_t graphs, int64_t edges, int64_t no
             step_forward(gib, hb, w, b, saved ? kept(saved, graph * blocks + e0 / LANES) : 0);
             store_block(hb, r0, count, H, H, out);
             for (int l = 0; l < count; l++) {
-                float *at = graph_summed + receivers[e0 + l] * H;
+                float *at = graph_summed + receivers[e0 + l] * width;
+                const float *state = out + (r0 + l) * H, *columns = frames ? frame + (r0 + l) * frames : 0;
                 for (int k = 0; k < H; k++)
-                    at[k] += out[(r0 + l) * H + k];
+                    at[k] += state[k];
+                for (int k = 0; k < H; k++)
+                    for (int f = 0; f < frames; f++)
+                        at[H + k * frames + f] += state[k] * columns[f];
             }
         }
     }
 }
 
 /* Its backward pass, from the gradients of out (grad) and of summed (grad_summed):
- * d_edge_gates (rows, 3H), d_ends (graphs, nodes, 2, 3H), dh (rows, H), dw and db. The
+ * d_edge_gates (rows, 3H), d_ends (graphs, nodes, 2, 3H), dh (rows, H), dw and db (frame's
+ * gradient, where wanted, is fused_gru.py's: the kernel's callers pass data there). The
  * units of work are runs of whole graphs of CHUNK_BLOCKS blocks or more: a unit's
  * weight gradients cost as much to clear and sum as a few blocks' to compute, which a
  * unit per graph paid for every small graph (a beam's 20 edges: 3 blocks). unit_grads:
@@ -369,12 +377,12 @@ static inline int64_t graphs_per_unit(int64_t edges) { return ceil_div(CHUNK_BLO
 
 int64_t edge_units(int64_t graphs, int64_t edges) { return ceil_div(graphs, graphs_per_unit(edges)); }
 
-void gru_edge_backward(int64_t threads, int64_t graphs, int64_t edges, int64_t nodes, const int64_t *senders,
-                       const int64_t *receivers, const float *grad, const float *grad_summed, const float *h,
-                       const float *w, float *saved, float *d_edge_gates, float *d_ends, float *dh, float *dw,
-                       float *db, float *unit_grads)
+void gru_edge_backward(int64_t threads, int64_t graphs, int64_t edges, int64_t nodes, int64_t frames,
+                       const int64_t *senders, const int64_t *receivers, const float *grad, const float *grad_summed,
+                       const float *h, const float *w, const float *frame, float *saved, float *d_edge_gates,
+                       float *d_ends, float *dh, float *dw, float *db, float *unit_grads)
 {
-    const int64_t blocks = ceil_div(edges, LANES), per_unit = graphs_per_unit(edges);
+    const int64_t blocks = ceil_div(edges, LANES), per_unit = graphs_per_unit(edges), width = H * (1 + frames);
     const int64_t units = edge_units(graphs, edges);
 #pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && units > 1)
     for (int64_t u = 0; u < units; u++) {
@@ -384,16 +392,21 @@ void gru_edge_backward(int64_t threads, int64_t graphs, int64_t edges, int64_t n
         grads_clear(&wg);
         const int64_t last = (u + 1) * per_unit < graphs ? (u + 1) * per_unit : graphs;
         for (int64_t graph = u * per_unit; graph < last; graph++) {
-            const float *graph_grad_summed = grad_summed + graph * nodes * H;
+            const float *graph_grad_summed = grad_summed + graph * nodes * width;
             float *graph_d_ends = d_ends + graph * nodes * 2 * G;
             memset(graph_d_ends, 0, sizeof(float) * nodes * 2 * G);
             for (int64_t e0 = 0; e0 < edges; e0 += LANES) {
                 const int64_t r0 = graph * edges + e0;
                 int count = edges - e0 < LANES ? (int)(edges - e0) : LANES;
                 for (int l = 0; l < count; l++) {
-                    const float *own = grad + (r0 + l) * H, *at = graph_grad_summed + receivers[e0 + l] * H;
-                    for (int k = 0; k < H; k++)
-                        rows_grad[l * H + k] = own[k] + at[k];
+                    const float *own = grad + (r0 + l) * H, *at = graph_grad_summed + receivers[e0 + l] * width;
+                    const float *columns = frames ? frame + (r0 + l) * frames : 0;
+                    for (int k = 0; k < H; k++) {
+                        float sum = own[k] + at[k];
+                        for (int f = 0; f < frames; f++)
+                            sum += at[H + k * frames + f] * columns[f];
+                        rows_grad[l * H + k] = sum;
+                    }
                 }
                 load_block(rows_grad, H, 0, count, H, g);
                 load_block(h, H, r0, count, H, hb);

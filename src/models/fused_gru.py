@@ -64,8 +64,8 @@ _pointer, _count = ctypes.c_void_p, ctypes.c_int64
 KERNELS = [  # entry points of fused_gru.c: name, integer arguments, then pointers
     ("gru_forward", 3, 6),
     ("gru_backward", 3, 10),
-    ("gru_edge_forward", 4, 10),
-    ("gru_edge_backward", 4, 13),
+    ("gru_edge_forward", 5, 11),
+    ("gru_edge_backward", 5, 14),
 ]
 
 
@@ -202,50 +202,69 @@ def sequence(
     return _forward(kernel, gates, h0, weight, bias, keep=False)[0]
 
 
-def _edge_forward(kernel: Kernel, edges, edge_gates, ends, h, weight, bias, keep: bool):
-    graphs, n_edges = h.shape[0], h.shape[1]
-    out, summed = torch.empty_like(h), h.new_empty(graphs, edges.n_nodes, h.shape[-1])
+def _edge_forward(kernel: Kernel, edges, edge_gates, ends, h, weight, bias, frame, keep: bool):
+    graphs, n_edges, frames = h.shape[0], h.shape[1], _frames(frame)
+    out, summed = torch.empty_like(h), h.new_empty(graphs, edges.n_nodes, h.shape[-1] * (1 + frames))
     saved = _saved(h, graphs * _ceil_div(n_edges, LANES), 1) if keep else None  # each graph starts a block
-    tensors = (edges.senders, edges.receivers, edge_gates, ends, h, weight, bias, out, summed, saved)
-    kernel.gru_edge_forward(torch.get_num_threads(), graphs, n_edges, edges.n_nodes, *map(_address, tensors))
+    tensors = (edges.senders, edges.receivers, edge_gates, ends, h, weight, bias, frame, out, summed, saved)
+    kernel.gru_edge_forward(torch.get_num_threads(), graphs, n_edges, edges.n_nodes, frames, *map(_address, tensors))
     return out, summed, saved
+
+
+def _frames(frame: torch.Tensor | None) -> int:
+    return 0 if frame is None else frame.shape[-1]
+
+
+def _frame_grad(edges, out: torch.Tensor, grad_summed: torch.Tensor, frames: int) -> torch.Tensor:
+    """The gradient of the frame columns ``(B, E, frames)``: each edge's state times the
+    receiver's gradient of its products (a model input only where a caller asks for it)."""
+    at_receiver = edges.gather(grad_summed[..., out.shape[-1] :], "receivers").unflatten(-1, (-1, frames))
+    return (out[..., None] * at_receiver).sum(-2)
 
 
 class _EdgeStep(torch.autograd.Function):
     @staticmethod
-    def forward(ctx, kernel, edges, edge_gates, ends, h, weight, bias):
-        out, summed, saved = _edge_forward(kernel, edges, edge_gates, ends, h, weight, bias, keep=True)
+    def forward(ctx, kernel, edges, edge_gates, ends, h, weight, bias, frame):
+        out, summed, saved = _edge_forward(kernel, edges, edge_gates, ends, h, weight, bias, frame, keep=True)
         ctx.kernel, ctx.edges = kernel, edges
-        ctx.save_for_backward(h, weight, saved)
+        ctx.save_for_backward(h, weight, saved, frame, out if ctx.needs_input_grad[7] else None)
         return out, summed
 
     @staticmethod
     @torch.autograd.function.once_differentiable
     def backward(ctx, grad, grad_summed):
-        h, weight, saved = ctx.saved_tensors
-        edges = ctx.edges
+        h, weight, saved, frame, out = ctx.saved_tensors
+        edges, frames = ctx.edges, _frames(frame)
         grad = torch.zeros_like(h) if grad is None else grad.contiguous()
-        grad_summed = (
-            h.new_zeros(h.shape[0], edges.n_nodes, h.shape[-1]) if grad_summed is None else grad_summed.contiguous()
-        )
+        width = h.shape[-1] * (1 + frames)
+        grad_summed = h.new_zeros(h.shape[0], edges.n_nodes, width) if grad_summed is None else grad_summed.contiguous()
         d_edge_gates = h.new_empty(*h.shape[:-1], weight.shape[0])
         d_ends = h.new_empty(h.shape[0], edges.n_nodes, 2, weight.shape[0])
         d_h, d_weight, d_bias = torch.empty_like(h), torch.empty_like(weight), weight.new_empty(weight.shape[0])
-        tensors = (edges.senders, edges.receivers, grad, grad_summed, h, weight, saved)
+        tensors = (edges.senders, edges.receivers, grad, grad_summed, h, weight, frame, saved)
         outputs = (d_edge_gates, d_ends, d_h, d_weight, d_bias)
         # named: a tensor only the map's tuple held would be freed when the map is exhausted, before the call
         scratch = _unit_grads(weight, ctx.kernel.edge_units(h.shape[0], h.shape[1]))
         addresses = map(_address, (*tensors, *outputs, scratch))
-        ctx.kernel.gru_edge_backward(torch.get_num_threads(), h.shape[0], h.shape[1], edges.n_nodes, *addresses)
-        return None, None, *outputs
+        ctx.kernel.gru_edge_backward(
+            torch.get_num_threads(), h.shape[0], h.shape[1], edges.n_nodes, frames, *addresses
+        )
+        d_frame = _frame_grad(edges, out, grad_summed, frames) if out is not None else None
+        return None, None, *outputs, d_frame
 
 
-def edge_step(kernel: Kernel, edges, edge_gates, ends, h, weight, bias) -> tuple[torch.Tensor, torch.Tensor]:
+def edge_step(
+    kernel: Kernel, edges, edge_gates, ends, h, weight, bias, frame: torch.Tensor | None = None
+) -> tuple[torch.Tensor, torch.Tensor]:
     """One step on a graph's directed edges ``edges`` (an ``EdgeIndex``) for ``B`` graphs:
-    the new states ``(B, E, H)`` and their sums at the receivers ``(B, N, H)``, the gate
-    share of each edge being its own ``edge_gates (B, E, 3H)`` plus its sender's and its
-    receiver's from ``ends (B, N, 2, 3H)`` (``EdgeIndex.from_ends``)."""
+    the new states ``(B, E, H)`` and their sums at the receivers ``(B, N, H (1 + F))``,
+    with ``frame (B, E, F)`` the states' products with its columns after the states
+    (``receiver_sums`` in gru.py), the gate share of each edge being its own ``edge_gates
+    (B, E, 3H)`` plus its sender's and its receiver's from ``ends (B, N, 2, 3H)``
+    (``EdgeIndex.from_ends``)."""
     edge_gates, ends, h, weight, bias = (t.contiguous() for t in (edge_gates, ends, h, weight, bias))
-    if torch.is_grad_enabled() and any(t.requires_grad for t in (edge_gates, ends, h, weight, bias)):
-        return _EdgeStep.apply(kernel, edges, edge_gates, ends, h, weight, bias)
-    return _edge_forward(kernel, edges, edge_gates, ends, h, weight, bias, keep=False)[:2]
+    frame = None if frame is None or not frame.shape[-1] else frame.contiguous()
+    inputs = (edge_gates, ends, h, weight, bias) + (() if frame is None else (frame,))
+    if torch.is_grad_enabled() and any(t.requires_grad for t in inputs):
+        return _EdgeStep.apply(kernel, edges, edge_gates, ends, h, weight, bias, frame)
+    return _edge_forward(kernel, edges, edge_gates, ends, h, weight, bias, frame, keep=False)[:2]

@@ -49,16 +49,17 @@ class EdgeGRU(nn.GRU):
         return self._fused(kernel, input_gates.reshape(rows, 1, -1), h.reshape(rows, -1)).view_as(h)
 
     def edge_step(
-        self, edge_gates: torch.Tensor, ends: torch.Tensor, h: torch.Tensor, edges: EdgeIndex
+        self, edge_gates: torch.Tensor, ends: torch.Tensor, h: torch.Tensor, edges: EdgeIndex,
+        frame: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """``cell`` on graph edges whose gate share is their own ``edge_gates (B, E, 3
         hidden)`` plus their end nodes' ``ends (B, N, 2, 3 hidden)`` (``EdgeIndex.from_ends``):
-        the new states ``h (B, E, hidden)`` and their sums at the receivers ``(B, N, hidden)``."""
-        kernel = self._kernel(edge_gates, ends, h)
+        the new states ``h (B, E, hidden)`` and ``receiver_sums`` of them and ``frame``."""
+        kernel = self._kernel(edge_gates, ends, h, *(() if frame is None else (frame,)))
         if kernel is None or h.dim() != 3 or edge_gates.shape[:-1] != h.shape[:-1]:
             new = self.cell(edge_gates + edges.from_ends(ends), h)
-            return new, edges.aggregate(new)
-        return fused_gru.edge_step(kernel, edges, edge_gates, ends, h, self.weight_hh_l0, self.bias_hh_l0)
+            return new, receiver_sums(edges, new, frame)
+        return fused_gru.edge_step(kernel, edges, edge_gates, ends, h, self.weight_hh_l0, self.bias_hh_l0, frame)
 
     def _kernel(self, *tensors: torch.Tensor) -> fused_gru.Kernel | None:
         covered = self.fused and fused_gru.covers(*tensors, self.weight_hh_l0)
@@ -75,3 +76,13 @@ class EdgeGRU(nn.GRU):
         pre = torch.addcmul(input_gates[..., 2 * size :], reset_update[..., :size], gh[..., 2 * size :])
         candidate = torch.sigmoid(pre.mul_(2)).mul(2).sub_(1)  # tanh, at a third of torch.tanh's CPU time
         return torch.lerp(candidate, h, reset_update[..., size:])  # (1 - z) n + z h
+
+
+def receiver_sums(edges: EdgeIndex, h: torch.Tensor, frame: torch.Tensor | None = None) -> torch.Tensor:
+    """The edge states ``h (..., E, H)`` summed at the receivers, ``(..., N, H)``; with
+    ``frame (..., E, F)``, then the sums of the states times each of its columns, channel
+    k's at H + k F + f: ``(..., N, H (1 + F))``, in one sum (a second sum and a
+    concatenation cost the beam's training 5 % more). What Piers' node update receives."""
+    if frame is None or not frame.shape[-1]:
+        return edges.aggregate(h)
+    return edges.aggregate(torch.cat([h, (h[..., None] * frame[..., None, :]).flatten(-2)], dim=-1))

@@ -7,7 +7,7 @@ at the receivers, and an MLP updates each node from its state, its loads, that s
 and the global attributes (Eq. 10). After the last step an MLP decodes node
 accelerations (Eq. 11). The hidden state carries over to the next time step. With
 ``frame`` columns of the edge input (the beam's chord), the node update also gets the
-sums of the hidden states times each of them (``_messages``): not in the paper.
+sums of the hidden states times each of them (``_frame``): not in the paper.
 
 The raw edge input E(n) enters every message-passing step (Eq. 9); Algorithm 1's
 overwrite of E by the GRU output would feed the hidden state in twice.
@@ -26,7 +26,7 @@ import torch
 from torch import nn
 
 from src.models.graph_inputs import StepInputs, select_step
-from src.models.gru import EdgeGRU
+from src.models.gru import EdgeGRU, receiver_sums
 from src.models.incidence import split_by_ends
 from src.models.mlp import mlp
 
@@ -82,7 +82,7 @@ class Piers(nn.Module):
         z = self.encode(x.node)
         if self.message_passing == 1:
             sequence = self._edge_sequence(x, z, hidden)  # (B, W, E, hidden)
-            z = self._node_update(x, z, self._messages(x, sequence))
+            z = self._node_update(x, z, receiver_sums(x.edges, sequence, self._frame(x)))
             return self.decoder(z), sequence[:, -1]
         edge_gates, ends_w = self._edge_gates(x.edge.transpose(0, 1))  # time first: each step's is contiguous
         states = []
@@ -105,25 +105,20 @@ class Piers(nn.Module):
         self, x: StepInputs, z: torch.Tensor, edge_gates: torch.Tensor, ends_w: torch.Tensor, hidden: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """Eq. 9-10 ``message_passing`` times within one time step: node states, hidden."""
+        frame = self._frame(x)
         for _ in range(self.message_passing):
             ends = torch.matmul(z, ends_w.t()).unflatten(-1, (2, -1))  # (B, N, 2, 3 hidden)
-            hidden, summed = self.gru.edge_step(edge_gates, ends, hidden, x.edges)
-            z = self._node_update(x, z, self._messages(x, hidden, summed))
+            hidden, summed = self.gru.edge_step(edge_gates, ends, hidden, x.edges, frame)
+            z = self._node_update(x, z, summed)
         return z, hidden
 
-    def _messages(self, x: StepInputs, hidden: torch.Tensor, summed: torch.Tensor | None = None) -> torch.Tensor:
-        """What the node update receives from the edges: the sums of their hidden states
-        (``summed`` where the caller has them) and, with ``frame`` columns of the edge
-        input, the sums of the states times each of them, in one sum over both (a second
-        sum and a concatenation cost the beam's training 5 % more). An element's forces
-        are in its own frame and the node's acceleration in the world's: a sum of plain
-        states cannot turn each element's forces by its chord before adding them, the
-        products give the node update's first layer what it needs to (N cos - V sin, ...);
-        works with or without a time axis."""
-        if not self.frame:
-            return x.edges.aggregate(hidden) if summed is None else summed
-        framed = (hidden[..., None] * x.edge[..., None, self.frame]).flatten(-2)
-        return x.edges.aggregate(torch.cat([hidden, framed], dim=-1))
+    def _frame(self, x: StepInputs) -> torch.Tensor | None:
+        """The edge input's frame columns. An element's forces are in its own frame and the
+        node's acceleration in the world's: a sum of plain states cannot turn each
+        element's forces by its chord before adding them, the sums of the states times the
+        chord's (cos, sin) give the node update's first layer what it needs to (N cos - V
+        sin, ...)."""
+        return x.edge[..., self.frame] if self.frame else None
 
     def _edge_sequence(self, x: StepInputs, z: torch.Tensor, hidden: torch.Tensor) -> torch.Tensor:
         """Eq. 9 over a window, ``(B, W, E, .)`` inputs, by the library GRU's time loop: the
