@@ -117,6 +117,28 @@ def test_a_default_run_validates_at_least_twenty_times(scene):
     assert cfg.train.max_steps // cfg.train.val_every >= 20
 
 
+def test_the_trainer_runs_each_models_budget_of_the_scales_steps():
+    """``model.budget`` multiplies the scale's ``train.max_steps`` (Piers on the beams at
+    the default scale: 1.6, the same wall time as Baseline I's budget); models without the
+    key train for the scale's steps, and a sweep over train.max_steps scales every model's."""
+    def steps(*overrides: str) -> tuple[int, int]:
+        cfg = compose_config("run", ["paths.output_dir=/x", *overrides])
+        return int(cfg.train.max_steps), int(cfg.trainer.max_steps)
+
+    assert steps("data=elastic_beam", "model=piers") == (1000, 1600)
+    assert steps("data=elastoplastic_beam", "model=piers") == (1000, 1600)
+    assert steps("data=elastic_beam", "model=baseline1") == (1000, 1000)
+    assert steps("data=elastic_beam", "model=piers", "train.max_steps=3000") == (3000, 4800)
+    assert steps("data=elastic_beam", "model=piers", "scale=paper")[1] == 230000
+    assert steps("data=plate", "model=piers") == (600, 600)
+    assert steps("data=elastic_beam", "model=piers", "model.budget=0.5") == (1000, 500)
+    from src.harness.schema import Model
+
+    bad = compose_config("run", ["paths.output_dir=/x", "data=elastic_beam", "model=piers", "model.budget=0"])
+    with pytest.raises(ConfigError, match="model.budget=0"):
+        check(Model, bad.model, "model")
+
+
 GROUPS = ("trainer", "launcher", "logger")
 OPTIONS = [(g, p.stem) for g in GROUPS for p in (ROOT / "conf" / g).glob("*.yaml")]
 
@@ -155,7 +177,7 @@ def test_a_models_settings_follow_the_scene_and_scale_and_the_command_line_wins(
     def model(*overrides):
         return compose_config("run", [*overrides, "paths.output_dir=/x"]).model
 
-    assert (model().window, model().batch_size, model().net.message_passing) == (50, 12, 2)  # the beam, default scale
+    assert (model().window, model().batch_size, model().net.message_passing) == (20, 30, 2)  # the beam, default scale
     assert (model("scale=paper").window, model("scale=paper").batch_size) == (1000, 1)
     # the messages turned by the chord on the beam, as the paper's Piers does not at its own scale
     frames = [dict(model(*o).features.frame) for o in ([], ["scale=paper"], ["data=plate"])]

@@ -4,6 +4,7 @@ name: piers
 label: Piers
 window: ${setting:window}                # time steps per training window (paper: 1000 on the beams)
 batch_size: ${setting:batch_size}        # windows per batch
+budget: ${setting:budget}                # training steps as a multiple of the scale's train.max_steps
 features:                                # what the network sees (Tables A1-A3), names from src/graphs/<scene>.py
   node: ${setting:features.node}
   force: ${setting:features.force}       # loads, used in the node update only (Eq. 5: Ve)
@@ -54,10 +55,11 @@ settings:
     amplitude_loss_power: 0
     hidden_size: 6                       # the paper's: the six element end forces
     features: {frame: {}}
+    budget: 1.0
   beam:                                  # docs/learning_study.md
     hidden_size: 32                      # 6 bounded GRU channels are too narrow (1-step 0.33 -> 0.22 x)
-    window: 50                           # 1000 in the paper (beam@paper): a 2-core budget
-    batch_size: 12                       # 32 with one hop costs the same: depth buys more (docs/learning_study.md)
+    window: 20                           # 1000 in the paper (beam@paper); with 30 windows, not 12 of 50:
+    batch_size: 30                       # as many steps per batch, a shorter time loop (docs/learning_study.md)
     message_passing: 2                   # one hop reaches every input an element's forces need, but not the depth
     noise_std: 0.03                      # none in the paper: at our budget the only cure for diverging rollouts
     loads_through_mass: true             # the network learns what M^-1 F(n) does not explain
@@ -70,6 +72,8 @@ settings:
                                          # frame before the sum (docs/learning_study.md)
   beam@paper: {window: 1000, batch_size: 1, hidden_size: 6, noise_std: 0.0, loads_through_mass: false,
                features: {node: [prev_displacement, displacement, boundary], frame: {}}}
+  beam@default: {budget: 1.6}            # 1600 steps of 20-step windows take the wall time of the 1000 steps
+                                         # of 50-step windows before, and Baseline I's 1000 (docs/learning_study.md)
   beam@tiny: {window: 10, batch_size: 4}
   plate:                                 # Table A2: 20-step windows
     window: 20

@@ -57,6 +57,13 @@ def user_groups(*groups: str) -> str:
     return "\n".join(lines)
 
 
+def training_steps(steps: int, budget: float) -> int:
+    """The trainer's steps: the scale's ``train.max_steps`` times the model's ``budget``
+    (a model whose iterations cost less gets more of them in the same wall time), so that a
+    sweep over ``train.max_steps`` scales every model's."""
+    return max(1, round(int(steps) * float(budget)))
+
+
 def run_folder(*, _root_: DictConfig) -> str:
     from src.harness.run_folder import run_dir  # here: the run folder's rules import the data and hashing code
 
@@ -70,6 +77,7 @@ def register() -> None:
     launchers start, so joblib and SLURM jobs see the sweeps too."""
     for name, fn in {
         "setting": model_setting,
+        "training_steps": training_steps,
         "groups": user_groups,
         "interactive": interactive,
         "run_dir": run_folder,

@@ -77,6 +77,7 @@ class Model(Group):
     noise: Noise
     amplitude: Amplitude | None = None  # optional: a model without it sees raw inputs
     free_running: FreeRunning | None = None  # optional: a model without it is teacher-forced throughout
+    budget: PositiveFloat = 1.0  # optional: training steps as a multiple of train.max_steps (training_steps)
 
     @model_validator(mode="after")
     def _some_teacher_forcing(self) -> Model:
