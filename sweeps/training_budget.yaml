@@ -1,7 +1,8 @@
 # @package _global_
 # Not in the paper: Piers and Baseline I trained for more iterations on the elastic beam,
 # whether more budget changes their order. The learning-rate decay spans whatever
-# max_steps is.
+# max_steps is; each model trains its model.budget times it (Piers on the beams at the
+# default scale: 1.6 x, the same wall time as Baseline I's).
 #   python -m src.run sweeps=training_budget [scale=default|paper|tiny]
 defaults:
   - override /data: elastic_beam

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import time
 
 import pytest
 import torch
@@ -87,6 +88,28 @@ def test_kernel_builds_only_in_a_folder_no_one_else_can_write(tmp_path, monkeypa
         fused_gru.kernel_folder()
     assert fused_gru.library.__wrapped__(6) is None  # torch's operations instead, with a warning
     assert "not this user's own" in caplog.text
+
+
+def test_kernel_builds_unused_for_a_month_are_pruned_when_one_is_made(tmp_path, monkeypatch):
+    """Each source version leaves its builds in the cache: a new build deletes those no
+    process has loaded for UNUSED_DAYS, and a load keeps its own build fresh."""
+    from src.models import fused_gru
+
+    _needs_kernel()
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    folder = fused_gru.kernel_folder()
+    old, recent, other = (folder / f"fused_gru_6_{n}.so" for n in ("old", "recent", "other"))
+    for path in (old, recent, other):
+        path.write_bytes(b"")
+    month = time.time() - (fused_gru.UNUSED_DAYS + 1) * 86400
+    os.utime(old, (month, month))
+    (folder / "notes.txt").write_text("not a build")
+    os.utime(folder / "notes.txt", (month, month))
+    built = fused_gru._build(5)
+    assert built.exists() and not old.exists() and recent.exists() and other.exists()
+    assert (folder / "notes.txt").exists()
+    os.utime(built, (month, month))
+    assert fused_gru._build(5) == built and built.stat().st_mtime > month + 86400  # a load refreshes it
 
 
 @pytest.mark.parametrize(

@@ -26,7 +26,8 @@ The kernel is compiled here on first use, once per hidden size, with the C compi
 the machine (``$CC``, else ``cc``) for its own CPU, into the user's cache folder
 (``platformdirs``: ``~/.cache/piers-bench/kernels`` on Linux, ``$XDG_CACHE_HOME`` where
 set; compiling takes seconds), keyed by the source, compiler, flags and the CPU's
-instruction set. Not a torch C++ extension, whose first build takes ~30 s (torch's headers)
+instruction set; builds no process has loaded for ``UNUSED_DAYS`` are deleted when a new
+one is made. Not a torch C++ extension, whose first build takes ~30 s (torch's headers)
 per hidden size, nor torch.compile, 1.2-3 x slower for the same step
 (docs/studies/compile_vs_fused.py, docs/performance.md). A folder that another user owns
 or can write to is never loaded from: a shared temporary folder would let anyone plant a
@@ -45,6 +46,7 @@ import os
 import shutil
 import stat
 import subprocess
+import time
 from pathlib import Path
 
 import platformdirs
@@ -58,6 +60,7 @@ SOURCE = Path(__file__).with_suffix(".c")
 CHUNK_BLOCKS = 8  # blocks of rows per unit of work of the sequence kernels, run by one thread
 LANES = 8  # rows per block: the floats of one AVX2 register (fused_gru.c's transposes are written for 8)
 FLAGS = ["-O3", "-march=native", "-std=gnu11", "-shared", "-fPIC"]
+UNUSED_DAYS = 30  # a build no process has loaded for this long is deleted when another is made
 SAVED_PER_ROW = 4  # r, z, n and the candidate's hidden share, per hidden channel
 
 _pointer, _count = ctypes.c_void_p, ctypes.c_int64
@@ -108,14 +111,29 @@ def _build(hidden: int) -> Path:
     key = hashlib.sha256("\n".join([SOURCE.read_text(), compiler, version, cpu, *flags]).encode()).hexdigest()[:16]
     folder = kernel_folder()
     target = folder / f"fused_gru_{hidden}_{key}.so"
-    if not target.exists():
-        partial = folder / f".{target.name}.{os.getpid()}"  # renamed whole: parallel builds never see half a file
-        built = subprocess.run([compiler, *flags, str(SOURCE), "-o", str(partial)], capture_output=True, text=True)
-        if built.returncode != 0:
-            partial.unlink(missing_ok=True)
-            raise RuntimeError(f"{Path(compiler).name} failed: " + (built.stderr.strip().splitlines() or ["?"])[0])
-        os.replace(partial, target)
+    if target.exists():
+        os.utime(target)  # its time is its last use: prune_unused keeps what some checkout still loads
+        return target
+    partial = folder / f".{target.name}.{os.getpid()}"  # renamed whole: parallel builds never see half a file
+    built = subprocess.run([compiler, *flags, str(SOURCE), "-o", str(partial)], capture_output=True, text=True)
+    if built.returncode != 0:
+        partial.unlink(missing_ok=True)
+        raise RuntimeError(f"{Path(compiler).name} failed: " + (built.stderr.strip().splitlines() or ["?"])[0])
+    os.replace(partial, target)
+    prune_unused(folder)
     return target
+
+
+def prune_unused(folder: Path, days: float = UNUSED_DAYS) -> list[Path]:
+    """Delete the builds (of any source version, CPU or size) not loaded for ``days``: every
+    change of the kernel's source makes new ones, and a cache keeps them all otherwise. A
+    build in use is touched at every load, so another checkout's stays; one deleted while
+    a process had it mapped stays valid for that process. The deleted paths."""
+    cutoff = time.time() - days * 86400
+    stale = [p for p in folder.glob("fused_gru_*.so") if p.stat().st_mtime < cutoff]
+    for path in stale:
+        path.unlink(missing_ok=True)
+    return stale
 
 
 def kernel_folder() -> Path:
