@@ -126,7 +126,7 @@ def test_the_trainer_runs_each_models_budget_of_the_scales_steps():
         return int(cfg.train.max_steps), int(cfg.trainer.max_steps)
 
     assert steps("data=elastic_beam", "model=piers") == (1000, 1600)
-    assert steps("data=elastoplastic_beam", "model=piers") == (1000, 1600)
+    assert steps("data=elastoplastic_beam", "model=piers") == (1000, 1000)
     assert steps("data=elastic_beam", "model=baseline1") == (1000, 1000)
     assert steps("data=elastic_beam", "model=piers", "train.max_steps=3000") == (3000, 4800)
     assert steps("data=elastic_beam", "model=piers", "scale=paper")[1] == 230000
@@ -179,6 +179,9 @@ def test_a_models_settings_follow_the_scene_and_scale_and_the_command_line_wins(
 
     assert (model().window, model().batch_size, model().net.message_passing) == (20, 30, 2)  # the beam, default scale
     assert (model("scale=paper").window, model("scale=paper").batch_size) == (1000, 1)
+    plastic = model("data=elastoplastic_beam")  # the beams share a recipe but for the elastic one's windows
+    assert (plastic.window, plastic.batch_size, plastic.budget) == (50, 12, 1.0)
+    assert (model("scale=tiny").window, model("scale=tiny").batch_size) == (10, 4)
     # the messages turned by the chord on the beam, as the paper's Piers does not at its own scale
     frames = [dict(model(*o).features.frame) for o in ([], ["scale=paper"], ["data=plate"])]
     assert frames == [{"chord": [0, 1]}, {}, {}]

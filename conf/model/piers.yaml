@@ -58,8 +58,8 @@ settings:
     budget: 1.0
   beam:                                  # docs/learning_study.md
     hidden_size: 32                      # 6 bounded GRU channels are too narrow (1-step 0.33 -> 0.22 x)
-    window: 20                           # 1000 in the paper (beam@paper); with 30 windows, not 12 of 50:
-    batch_size: 30                       # as many steps per batch, a shorter time loop (docs/learning_study.md)
+    window: 50                           # 1000 in the paper (beam@paper): a 2-core budget
+    batch_size: 12                       # 32 with one hop costs the same: depth buys more (docs/learning_study.md)
     message_passing: 2                   # one hop reaches every input an element's forces need, but not the depth
     noise_std: 0.03                      # none in the paper: at our budget the only cure for diverging rollouts
     loads_through_mass: true             # the network learns what M^-1 F(n) does not explain
@@ -72,8 +72,10 @@ settings:
                                          # frame before the sum (docs/learning_study.md)
   beam@paper: {window: 1000, batch_size: 1, hidden_size: 6, noise_std: 0.0, loads_through_mass: false,
                features: {node: [prev_displacement, displacement, boundary], frame: {}}}
-  beam@default: {budget: 1.6}            # 1600 steps of 20-step windows take the wall time of the 1000 steps
-                                         # of 50-step windows before, and Baseline I's 1000 (docs/learning_study.md)
+  elastic_beam@default:                  # as many steps per batch, a shorter time loop, and in the time saved
+    window: 20                           # 1.6 x the steps: the wall time of the 1000 steps of 50-step windows,
+    batch_size: 30                       # and of Baseline I's 1000. Not on the elastoplastic beam, whose 100-step
+    budget: 1.6                          # error it raised in both seeds tried (docs/learning_study.md)
   beam@tiny: {window: 10, batch_size: 4}
   plate:                                 # Table A2: 20-step windows
     window: 20
