@@ -124,16 +124,15 @@ def _build(hidden: int) -> Path:
     return target
 
 
-def prune_unused(folder: Path, days: float = UNUSED_DAYS) -> list[Path]:
+def prune_unused(folder: Path, days: float = UNUSED_DAYS) -> None:
     """Delete the builds (of any source version, CPU or size) not loaded for ``days``: every
     change of the kernel's source makes new ones, and a cache keeps them all otherwise. A
     build in use is touched at every load, so another checkout's stays; one deleted while
-    a process had it mapped stays valid for that process. The deleted paths."""
+    a process had it mapped stays valid for that process."""
     cutoff = time.time() - days * 86400
-    stale = [p for p in folder.glob("fused_gru_*.so") if p.stat().st_mtime < cutoff]
-    for path in stale:
-        path.unlink(missing_ok=True)
-    return stale
+    for path in folder.glob("fused_gru_*.so"):
+        if path.stat().st_mtime < cutoff:
+            path.unlink(missing_ok=True)
 
 
 def kernel_folder() -> Path:
@@ -264,9 +263,7 @@ class _EdgeStep(torch.autograd.Function):
         # named: a tensor only the map's tuple held would be freed when the map is exhausted, before the call
         scratch = _unit_grads(weight, ctx.kernel.edge_units(h.shape[0], h.shape[1]))
         addresses = map(_address, (*tensors, *outputs, scratch))
-        ctx.kernel.gru_edge_backward(
-            torch.get_num_threads(), h.shape[0], h.shape[1], edges.n_nodes, frames, *addresses
-        )
+        ctx.kernel.gru_edge_backward(torch.get_num_threads(), h.shape[0], h.shape[1], edges.n_nodes, frames, *addresses)
         d_frame = _frame_grad(edges, out, grad_summed, frames) if out is not None else None
         return None, None, *outputs, d_frame
 
@@ -281,7 +278,7 @@ def edge_step(
     (B, E, 3H)`` plus its sender's and its receiver's from ``ends (B, N, 2, 3H)``
     (``EdgeIndex.from_ends``)."""
     edge_gates, ends, h, weight, bias = (t.contiguous() for t in (edge_gates, ends, h, weight, bias))
-    frame = None if frame is None or not frame.shape[-1] else frame.contiguous()
+    frame = None if frame is None else frame.contiguous()
     inputs = (edge_gates, ends, h, weight, bias) + (() if frame is None else (frame,))
     if torch.is_grad_enabled() and any(t.requires_grad for t in inputs):
         return _EdgeStep.apply(kernel, edges, edge_gates, ends, h, weight, bias, frame)

@@ -83,6 +83,6 @@ def receiver_sums(edges: EdgeIndex, h: torch.Tensor, frame: torch.Tensor | None 
     ``frame (..., E, F)``, then the sums of the states times each of its columns, channel
     k's at H + k F + f: ``(..., N, H (1 + F))``, in one sum (a second sum and a
     concatenation cost the beam's training 5 % more). What Piers' node update receives."""
-    if frame is None or not frame.shape[-1]:
+    if frame is None:
         return edges.aggregate(h)
     return edges.aggregate(torch.cat([h, (h[..., None] * frame[..., None, :]).flatten(-2)], dim=-1))
