@@ -19,9 +19,9 @@ from src.data.trajectories import FIRST_START, Trajectories
 from src.graphs import graph_module
 from src.harness.build import build_module
 from src.kinematics import velocity
-from src.metrics import rmse
+from src.metrics import rmse, zero_acceleration_one_step
 from src.models.graph_inputs import StepInputs
-from src.models.rollout import rollout
+from src.models.rollout import one_step, rollout
 from tests.conftest import compose_config
 
 GROUPS = ("node", "force", "edge", "globals")
@@ -292,6 +292,23 @@ def test_validation_rolls_out_from_every_start_the_test_scores(data_dir):
     assert validated(dm, module)["val/rollout_rmse"] == pytest.approx(expected, rel=1e-5)
     module.hparams.val_starts = starts[:1]
     assert validated(dm, module)["val/rollout_rmse"] != pytest.approx(expected, rel=1e-2)
+
+
+@pytest.mark.parametrize("scene", SCENES)
+def test_the_validation_one_step_error_is_the_teacher_forced_steps_of_the_split(data_dir, scene):
+    """val/one_step_rmse (and its ratio to zero acceleration's, what time to quality reads)
+    comes from the validation loss's own steps: for one-step windows over every step of the
+    validation split it is the one-step RMSE a separate teacher-forced pass gives."""
+    dm, module, _ = tiny_module(data_dir, scene, "baseline1")
+    valid = dm.trajectories("valid")
+    truth = valid.displacement[:, FIRST_START + 1 :]
+    expected = rmse(one_step(module, valid)[0], truth)
+    zero = rmse(zero_acceleration_one_step(valid.displacement), truth)
+    trainer = L.Trainer(logger=False, enable_checkpointing=False, enable_progress_bar=False, enable_model_summary=False)
+    logged = trainer.validate(module, datamodule=dm, verbose=False)[0]
+    assert logged["val/one_step_rmse"] == pytest.approx(expected, rel=1e-4)
+    assert logged["val/one_step_vs_zero_acceleration"] == pytest.approx(expected / zero, rel=1e-4)
+    assert expected != pytest.approx(zero, rel=1e-3)  # the model's error is not zero acceleration's
 
 
 @pytest.mark.parametrize("model", MODELS)

@@ -14,6 +14,7 @@ rollout, their loss is the rollout's own error.
 from __future__ import annotations
 
 import logging
+import math
 import random
 import time
 from collections.abc import Iterable
@@ -31,12 +32,12 @@ from src.data.trajectories import FIRST_START, Trajectories
 from src.graphs import graph_module
 from src.graphs.statistics import Statistics
 from src.kinematics import acceleration, integrate
-from src.metrics import rmse, zero_acceleration_one_step
+from src.metrics import rmse
 from src.models.graph_inputs import StepInputs
 from src.models.groups import graphs_per_block, losses_in_groups
 from src.models.incidence import EdgeIndex
 from src.models.normalization import Normalizer
-from src.models.rollout import one_step, rollout
+from src.models.rollout import rollout
 
 GROUPS = ("node", "force", "edge", "globals")
 log = logging.getLogger(__name__)
@@ -272,10 +273,10 @@ class SimulatorModule(L.LightningModule):
             d, following = self._add_noise(d, following)
         total, group = d.shape[0], graphs_per_block(self, w)
         if total <= group:
-            return self._losses(batch, d, following)
+            return self._losses(batch, d, following, one_step=not train)
 
         def losses_of(rows: slice) -> dict[str, torch.Tensor]:
-            return self._losses({k: v[rows] for k, v in batch.items()}, d[rows], following[rows])
+            return self._losses({k: v[rows] for k, v in batch.items()}, d[rows], following[rows], one_step=not train)
 
         return losses_in_groups(losses_of, total, group, [p for p in self.parameters() if p.requires_grad])
 
@@ -296,11 +297,14 @@ class SimulatorModule(L.LightningModule):
         return inputs, targets, amplitude
 
     def _losses(
-        self, batch: dict[str, torch.Tensor], d: torch.Tensor, following: torch.Tensor
+        self, batch: dict[str, torch.Tensor], d: torch.Tensor, following: torch.Tensor, one_step: bool = False
     ) -> dict[str, torch.Tensor]:
         """Eq. 12 on windows of (noisy) displacements ``d`` and the states they reach: the
         window's first steps teacher-forced, its last ``free_running.steps`` fed with the
-        model's own predictions."""
+        model's own predictions. With ``one_step``, also the mean squares of the
+        teacher-forced steps' displacement errors, the model's and zero acceleration's
+        (``one_step_sq``, ``zero_acceleration_sq``: every entry, fixed ones at zero, as
+        ``src.metrics.rmse`` counts them)."""
         g = self.graph
         forced = following.shape[1] - self.free_steps
         if self.free_steps:  # the teacher-forced steps' share of the per-step entries
@@ -332,6 +336,12 @@ class SimulatorModule(L.LightningModule):
             losses["force"] = ((hidden[..., : target_force.shape[-1]] - target_force) ** 2).mean()
             total = total + weights["force_weight"] * losses["force"]
         losses["loss"] = total
+        if one_step:  # d(n+1) - truth = dt^2 (a - a_true); zero acceleration's error is dt^2 a_true
+            accel, _ = self.split_outputs(out, batch_forced.get("external_force"), amplitude)
+            true = acceleration(d[:, 1 : forced + 1], d[:, 2 : forced + 2], following[:, :forced], g.dt)
+            step = g.dt * g.dt
+            for name, error in (("one_step_sq", accel - true), ("zero_acceleration_sq", true)):
+                losses[name] = (step * error.double()).masked_fill(g.fixed, 0.0).pow(2).mean()
         return losses
 
     def _free_running(
@@ -460,25 +470,35 @@ class SimulatorModule(L.LightningModule):
 
     def validation_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
         losses = self.window_loss(batch, train=False)
+        size = batch["displacement"].shape[0]
         # Under DDP every process validates on the whole split: sync_dist only averages equals.
-        self.log("val/loss", losses["loss"], batch_size=batch["displacement"].shape[0], sync_dist=True)
+        self.log("val/loss", losses["loss"], batch_size=size, sync_dist=True)
+        for name in self._one_step_sums:
+            self._one_step_sums[name] += float(losses[name]) * size
+        self._one_step_sums_count += size
 
     def on_validation_epoch_start(self) -> None:
         """Rollout RMSE over ``val_horizon`` steps from each of ``val_starts`` (by default the
         test's starts) in every validation trajectory: what picks the best checkpoint, so it
-        samples the states the test scores, not only each trajectory's quiet beginning. And
-        the one-step RMSE over the same steps beside the zero-acceleration predictor's (how
-        far training has got). At the epoch's start, after the callbacks' own (the weights a
-        weight-averaging callback validates are in place until the callbacks' epoch end,
-        which comes before ours)."""
+        samples the states the test scores, not only each trajectory's quiet beginning. At the
+        epoch's start, after the callbacks' own (the weights a weight-averaging callback
+        validates are in place until the callbacks' epoch end, which comes before ours)."""
         windows = self._validation_windows()
         truth = windows.displacement[:, 3:]
         pred, _ = rollout(self, windows, start=FIRST_START, steps=truth.shape[1])
         self.log("val/rollout_rmse", rmse(pred, truth), sync_dist=True)
-        one = rmse(one_step(self, windows)[0], truth)
+        self._one_step_sums = {"one_step_sq": 0.0, "zero_acceleration_sq": 0.0}
+        self._one_step_sums_count = 0
+
+    def on_validation_epoch_end(self) -> None:
+        """The one-step RMSE of the validation loss's teacher-forced steps beside zero
+        acceleration's (how far training has got), from the validation steps' own
+        predictions: no second pass over the split."""
+        if not self._one_step_sums_count:
+            return
+        one, zero = (math.sqrt(v / self._one_step_sums_count) for v in self._one_step_sums.values())
         self.log("val/one_step_rmse", one, sync_dist=True)
-        self.log("val/one_step_vs_zero_acceleration",
-                 one / rmse(zero_acceleration_one_step(windows.displacement), truth), sync_dist=True)
+        self.log("val/one_step_vs_zero_acceleration", one / zero, sync_dist=True)
 
     def _validation_windows(self) -> Trajectories:
         """The validation trajectories cut at ``val_starts``, ``val_horizon`` steps long or as
