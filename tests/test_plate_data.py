@@ -16,7 +16,7 @@ from omegaconf import open_dict
 from src.common.errors import ConfigError
 from src.common.provenance import ROOT
 from src.data.store import ensure_split, load_split
-from src.scenes.plate import nodal_stress, setup
+from src.scenes.plate import nodal_stress, sample_loads, setup
 from tests.conftest import compose_config
 
 
@@ -127,6 +127,21 @@ def test_loads_are_white_noise_on_every_free_node_with_the_drawn_std(tiny_plate)
     np.testing.assert_allclose(free.reshape(len(scale), -1).std(axis=1), scale, rtol=0.04)
     lag1 = (free[:, 1:] * free[:, :-1]).mean(axis=(1, 2, 3)) / free.var(axis=(1, 2, 3))
     assert np.abs(lag1).max() < 0.05  # fresh at every data step
+
+
+def test_stratified_loads_give_each_trajectory_its_own_bin_of_the_span(tiny_plate):
+    """With ``stratified``, trajectory k of a split's n draws its std from the k-th of n
+    equal log-bins of force_std (a small split spans the whole range); without, from all of it."""
+    low, high = np.log(tiny_plate().data.loads.white_noise.force_std)
+    cfg = tiny_plate("data.loads.white_noise.stratified=true")
+    plate, n = setup(cfg.data), 6
+    _, scale = sample_loads(cfg.data, 3, 0, n, 2, plate.model, n)
+    position = (np.log(scale) - low) / (high - low) * n  # in [k, k + 1) for trajectory k
+    np.testing.assert_array_equal(np.floor(position), np.arange(n))
+    _, unstratified = sample_loads(tiny_plate().data, 3, 0, n, 2, plate.model, n)
+    assert not (np.floor((np.log(unstratified) - low) / (high - low) * n) == np.arange(n)).all()
+    _, second = sample_loads(cfg.data, 3, 2, 3, 2, plate.model, n)  # trajectories 2-4 in a batch of their own
+    np.testing.assert_array_equal(second, scale[2:5])
 
 
 def test_data_are_reproducible_and_independent_of_batching(tiny_plate, tmp_path):

@@ -24,7 +24,7 @@ def tiny(*overrides: str):
 
 def white_noise_run(cfg, steps: int, count: int = 2):
     plate = setup(cfg.data)
-    load, _ = sample_loads(cfg.data, 7, 0, count, steps, plate.model)
+    load, _ = sample_loads(cfg.data, 7, 0, count, steps, plate.model, count)
     return plate, response(plate, load, track_energy=True)
 
 

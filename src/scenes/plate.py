@@ -72,6 +72,7 @@ class Material(Group):
 class WhiteNoise(Group):
     dofs: Annotated[list[Literal[DOFS]], Field(min_length=1)]  # type: ignore[valid-type]
     force_std: Span  # N per node and direction
+    stratified: bool  # trajectory k of a split's n draws its std from the k-th of n equal log-bins
 
 
 class Loads(Group):
@@ -127,16 +128,18 @@ def _setup(data: Any) -> StructureSetup:
 
 
 def sample_loads(
-    data: Any, seed: int, first: int, count: int, steps: int, model: ShellModel
+    data: Any, seed: int, first: int, count: int, steps: int, model: ShellModel, total: int
 ) -> tuple[np.ndarray, np.ndarray]:
     """White-noise nodal forces ``(count, T, N, 3)`` for trajectories ``first ..
-    first+count`` and their standard deviations: fresh Gaussian forces at every data step
-    on every free node in the listed directions, one std per trajectory drawn
-    log-uniformly. Each trajectory has its own generator seeded by (seed, index), so a
-    data set does not depend on how trajectories are batched."""
+    first+count`` of a split of ``total`` and their standard deviations: fresh Gaussian
+    forces at every data step on every free node in the listed directions, one std per
+    trajectory drawn log-uniformly, over the whole span or, ``stratified``, within the
+    trajectory's own of ``total`` equal bins of it (so that a split of four trajectories
+    still spans the three decades). Each trajectory has its own generator seeded by
+    (seed, index), so a data set does not depend on how trajectories are batched."""
     cfg = data.loads.white_noise
     dofs = [DOFS.index(d) for d in cfg.dofs]
-    low, high = cfg.force_std
+    low, high = math.log(cfg.force_std[0]), math.log(cfg.force_std[1])
     mask = np.zeros((model.n_nodes, 3))
     mask[:, dofs] = 1.0
     mask *= ~model.fixed
@@ -144,7 +147,8 @@ def sample_loads(
     scale = np.empty(count)
     for i in range(count):
         rng = np.random.default_rng([seed, first + i])
-        scale[i] = math.exp(rng.uniform(math.log(low), math.log(high)))
+        u = (first + i + rng.uniform()) / total if cfg.stratified else rng.uniform()
+        scale[i] = math.exp(low + u * (high - low))
         force[i] = scale[i] * rng.standard_normal((steps, model.n_nodes, 3)) * mask
     return force, scale
 
@@ -156,12 +160,12 @@ def plan_split(data: Any, split: str) -> SplitPlan:
     load_kind = str(data.splits[split].load)
     plate = setup(data)
     model = plate.model
-    sample_loads(data, size.seed, 0, 1, 2, model)  # check data.loads before the file is opened
+    sample_loads(data, size.seed, 0, 1, 2, model, size.trajectories)  # check data.loads before the file is opened
 
     def chunks() -> Iterator[tuple[int, dict[str, np.ndarray]]]:
         for first in range(0, size.trajectories, size.batch):
             count = min(size.batch, size.trajectories - first)
-            force, scale = sample_loads(data, size.seed, first, count, size.steps, model)
+            force, scale = sample_loads(data, size.seed, first, count, size.steps, model, size.trajectories)
             record = response(plate, force)
             yield (
                 first,
