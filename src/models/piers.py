@@ -95,11 +95,14 @@ class Piers(nn.Module):
 
     def _edge_gates(self, edge: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """The GRU input's linear map in parts: the edge input's share ``(..., E, 3 hidden)``
-        (with the bias), computed once per time step, and the end nodes' weights, applied at
+        (with the bias), computed once per time step, and the end nodes' map, applied at
         the nodes (N rows, not E) and moved to the edges by one gather: the same gates as
         the concatenated input's."""
         edge_w, ends_w = split_by_ends(self.gru.weight_ih_l0, self.node_size)
-        return torch.matmul(edge, edge_w.t()).add_(self.gru.bias_ih_l0), ends_w
+        # The ends' map as (node_size, 2 x 3 hidden) rows: the backward product of the node
+        # states' gradient then reads it column-major, which at a few node channels MKL runs
+        # 3-4 x faster than row-major (a Piers training iteration on the beam 5 % faster)
+        return torch.matmul(edge, edge_w.t()).add_(self.gru.bias_ih_l0), ends_w.t().contiguous()
 
     def _message_passing(
         self, x: StepInputs, z: torch.Tensor, edge_gates: torch.Tensor, ends_w: torch.Tensor, hidden: torch.Tensor
@@ -107,7 +110,7 @@ class Piers(nn.Module):
         """Eq. 9-10 ``message_passing`` times within one time step: node states, hidden."""
         frame = self._frame(x)
         for _ in range(self.message_passing):
-            ends = torch.matmul(z, ends_w.t()).unflatten(-1, (2, -1))  # (B, N, 2, 3 hidden)
+            ends = torch.matmul(z, ends_w).unflatten(-1, (2, -1))  # (B, N, 2, 3 hidden)
             hidden, summed = self.gru.edge_step(edge_gates, ends, hidden, x.edges, frame)
             z = self._node_update(x, z, summed)
         return z, hidden
