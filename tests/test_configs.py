@@ -110,11 +110,16 @@ def test_paper_scale_carries_the_paper_hyperparameters():
     assert plate.train.lr_start == 1e-4
 
 
+@pytest.mark.parametrize("model", ["piers", "baseline1"])
 @pytest.mark.parametrize("scene", SCENES)
-def test_a_default_run_validates_at_least_twenty_times(scene):
-    """Learning curves with enough points to read, and a fine choice of the best checkpoint."""
-    cfg = compose_config("run", [f"data={scene}", "paths.output_dir=/x"])
-    assert cfg.train.max_steps // cfg.train.val_every >= 20
+def test_a_default_run_validates_twenty_times_whatever_its_budget(scene, model):
+    """Learning curves with enough points to read, and a fine choice of the best checkpoint;
+    a model trained for more steps (model.budget) validates no more often per run."""
+    cfg = compose_config("run", [f"data={scene}", f"model={model}", "paths.output_dir=/x"])
+    assert cfg.trainer.max_steps // cfg.train.val_every == 20
+    twice = compose_config("run", [f"data={scene}", f"model={model}", "++model.budget=2", "paths.output_dir=/x"])
+    assert twice.trainer.max_steps == 2 * twice.train.max_steps
+    assert twice.trainer.max_steps // twice.train.val_every == 20
 
 
 def test_the_trainer_runs_each_models_budget_of_the_scales_steps():

@@ -2,7 +2,7 @@
 _target_: lightning.pytorch.Trainer
 accelerator: cpu
 devices: 1
-max_steps: ${training_steps:${train.max_steps},${oc.select:model.budget,1}}   # the model's budget x the scale's
+max_steps: ${training_steps:${train.max_steps}}   # the model's budget x the scale's
 # An epoch is train.val_every steps (src/data/datamodule.py EpochSampler): validation and
 # last.ckpt at each epoch end, so a killed run resumes exactly from there.
 check_val_every_n_epoch: 1

@@ -57,11 +57,13 @@ def user_groups(*groups: str) -> str:
     return "\n".join(lines)
 
 
-def training_steps(steps: int, budget: float) -> int:
-    """The trainer's steps: the scale's ``train.max_steps`` times the model's ``budget``
-    (a model whose iterations cost less gets more of them in the same wall time), so that a
-    sweep over ``train.max_steps`` scales every model's."""
-    return max(1, round(int(steps) * float(budget)))
+def training_steps(steps: int, *, _root_: DictConfig) -> int:
+    """``steps`` at the model's ``budget`` (``model.budget``, 1 where a model has none): the
+    trainer's steps are the scale's ``train.max_steps`` times it (a model whose iterations
+    cost less gets more of them in the same wall time, and a sweep over ``train.max_steps``
+    scales every model's), and so are the steps between validations, so that every model
+    validates as many times per run."""
+    return max(1, round(int(steps) * float(OmegaConf.select(_root_, "model.budget", default=1))))
 
 
 def run_folder(*, _root_: DictConfig) -> str:

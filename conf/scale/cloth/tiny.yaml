@@ -13,7 +13,7 @@ data:
 train:
   max_steps: 6
   stride: 5
-  val_every: 3
+  val_every: ${training_steps:3}
   log_every: 1            # training losses logged every this many steps
   val_horizon: 10
   gradient_clip: 1.0

@@ -14,7 +14,7 @@ data:
 train:
   max_steps: 1000
   stride: 25
-  val_every: 50             # 20 validations: readable learning curves, a finer choice of the best checkpoint
+  val_every: ${training_steps:50}   # x the model's budget: 20 validations a run, readable learning curves, a finer choice of the best checkpoint
   log_every: 10            # training losses logged every this many steps
   val_horizon: 200
   gradient_clip: 1.0

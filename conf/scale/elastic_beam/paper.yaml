@@ -14,7 +14,7 @@ data:
 train:
   max_steps: 230000
   stride: 1
-  val_every: 10000
+  val_every: ${training_steps:10000}
   log_every: 100            # training losses logged every this many steps
   val_horizon: 700
   gradient_clip: 1.0

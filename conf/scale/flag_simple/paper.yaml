@@ -13,7 +13,7 @@ data:
 train:
   max_steps: 340000
   stride: 1
-  val_every: 10000
+  val_every: ${training_steps:10000}
   log_every: 100            # training losses logged every this many steps
   val_horizon: 398
   gradient_clip: 1.0

@@ -12,7 +12,7 @@ data:
 train:                           # Sec. 4.3, Table A2
   max_steps: 800000
   stride: 1
-  val_every: 10000
+  val_every: ${training_steps:10000}
   log_every: 100            # training losses logged every this many steps
   val_horizon: 350
   gradient_clip: 1.0
