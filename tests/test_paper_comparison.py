@@ -65,3 +65,19 @@ def test_no_default_scale_table_writes_nothing(tmp_path, paper_file):
     df = runs({"Piers": (2e-4, 3e-3, 5e-3)}).assign(scale="tiny")
     assert write_paper_comparison(df, tmp_path, paper_file) is None
     assert not (tmp_path / "paper.md").exists()
+
+
+def test_a_report_over_one_tables_runs_keeps_the_others_sections(tmp_path, paper_file):
+    """``make run`` reports Table 2's runs alone: the sections of tables whose runs are not
+    here stay as they were; the table whose runs are here is rewritten."""
+    tables = {**PAPER, "table3": {**PAPER["table2"], "differences": "plasticity"}}
+    paper_file.write_text(yaml.safe_dump(tables, sort_keys=False))
+    errors = {"Piers": (2e-4, 3e-3, 5e-3), REFERENCE: (3e-4, 4e-3, 8e-3)}
+    elastoplastic = runs(errors).assign(scene="elastoplastic_beam", table="table3")
+    write_paper_comparison(pd.concat([runs(errors), elastoplastic]), tmp_path, paper_file)
+    both = (tmp_path / "paper.md").read_text()
+    text = write_paper_comparison(runs({**errors, "Piers": (1e-4, 3e-3, 5e-3)}), tmp_path, paper_file).read_text()
+    kept = both[both.index("## Table 3: elastoplastic_beam"):]
+    assert text.endswith(kept) and "plasticity" in kept and "| Piers                  | 0.5 / 2 " in kept
+    assert "| Piers                  | 0.5 / 1 " in text.split("## Table 3")[0]  # Table 2 rewritten
+    assert text.index("## Table 2: elastic_beam") < text.index("## Table 3")  # in the scenes' order

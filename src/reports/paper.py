@@ -17,6 +17,7 @@ from src.reports.tables import DISPLACEMENT, ORACLE, REFERENCE, horizon_columns,
 
 PAPER_TABLES = provenance.ROOT / "conf" / "paper_tables.yaml"
 SCALE = "default"  # the scale whose tables are set beside the paper's
+SECTION = "## "  # a table's section heading starts with it
 
 
 def paper_tables(path: Path = PAPER_TABLES) -> dict:
@@ -68,10 +69,12 @@ def compare(table: dict, summary: pd.DataFrame, horizons: list[int]) -> tuple[pd
 
 def write_paper_comparison(df: pd.DataFrame, out: Path, path: Path = PAPER_TABLES) -> Path | None:
     """results/paper.md from the default-scale runs of the paper's tables; None when there
-    are none."""
+    are none. A table none of whose runs are here keeps its section from the file as it was
+    (as the report leaves that table's own files), so that a report over one table's runs
+    (``make run``) does not drop the others' comparisons."""
     tables = paper_tables(path)
     runs = df[df["paper"] & (df["scale"] == SCALE) & (df["quantity"] == DISPLACEMENT)]
-    sections = []
+    sections = {}
     for (scene, name), group in runs.groupby(["scene", "table"]):
         if name not in tables:
             continue
@@ -81,17 +84,27 @@ def write_paper_comparison(df: pd.DataFrame, out: Path, path: Path = PAPER_TABLE
             raise DataError(f"{path}: {name} is in units of {table['unit']} m, our table in {unit} m")
         cells, orderings = compare(table, summarise(group), horizon_columns(group))
         models = group[group["label"] != REFERENCE]
-        sections += [f"## {name.replace('table', 'Table ')}: {scene} (RMSE x {unit_text(unit)} m)", "",
-                     cells.to_markdown(), "", *orderings, "",
-                     f"Why they differ, as far as known: {table['differences']}", "",
-                     *provenance_notes("`python -m src.report`", models), ""]
+        sections[scene] = "\n".join([
+            f"{SECTION}{name.replace('table', 'Table ')}: {scene} (RMSE x {unit_text(unit)} m)", "",
+            cells.to_markdown(), "", *orderings, "", f"Why they differ, as far as known: {table['differences']}", "",
+            *provenance_notes("`python -m src.report`", models)])
     if not sections:
         return None
     target = out / "paper.md"
+    sections = _earlier_sections(target) | sections
     intro = ["# Our tables beside the paper's", "",
              "Each cell is the paper's RMSE / ours (mean over seeds, default scale), in the table's unit. The paper "
              "trained for 230,000 to 800,000 iterations on a GPU; our default scale trains for 600 to 1000 iterations "
              "on two CPU cores, on fewer trajectories, so the magnitudes are not expected to match: the orderings are "
              "what can be compared. The paper has no zero-acceleration or linear-oracle rows.", ""]
-    write_text(target, "\n".join(intro + sections))
+    write_text(target, "\n".join(intro + [f"{sections[scene]}\n" for scene in sorted(sections)]))
     return target
+
+
+def _earlier_sections(target: Path) -> dict[str, str]:
+    """The sections of an existing paper.md by scene, from their headings
+    (``## Table N: <scene> (RMSE ...)``)."""
+    if not target.exists():
+        return {}
+    parts = target.read_text().split(f"\n{SECTION}")[1:]
+    return {part.split(": ", 1)[1].split(" (", 1)[0]: f"{SECTION}{part.rstrip()}" for part in parts}
