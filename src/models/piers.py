@@ -70,8 +70,8 @@ class Piers(nn.Module):
 
     def step(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """One time step: ``hidden (B, E, hidden_size)`` -> accelerations, new hidden."""
-        edge_gates, ends_w = self._edge_gates(x.edge)
-        z, hidden = self._message_passing(x, self.encode(x.node), edge_gates, ends_w, hidden)
+        edge_gates, ends_map = self._edge_gates(x.edge)
+        z, hidden = self._message_passing(x, self.encode(x.node), edge_gates, ends_map, hidden)
         return self.decoder(z), hidden
 
     def unroll(self, x: StepInputs, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -84,12 +84,12 @@ class Piers(nn.Module):
             sequence = self._edge_sequence(x, z, hidden)  # (B, W, E, hidden)
             z = self._node_update(x, z, receiver_sums(x.edges, sequence, self._frame(x)))
             return self.decoder(z), sequence[:, -1]
-        edge_gates, ends_w = self._edge_gates(x.edge.transpose(0, 1))  # time first: each step's is contiguous
+        edge_gates, ends_map = self._edge_gates(x.edge.transpose(0, 1))  # time first: each step's is contiguous
         states = []
         # unbind, not indexing: its backward stacks the steps' gradients once, where each
         # index's would write a zero tensor of the whole window
         for k, (z_k, gates_k) in enumerate(zip(z.unbind(1), edge_gates.unbind(0))):
-            z_k, hidden = self._message_passing(select_step(x, k), z_k, gates_k, ends_w, hidden)
+            z_k, hidden = self._message_passing(select_step(x, k), z_k, gates_k, ends_map, hidden)
             states.append(z_k)
         return self.decoder(torch.stack(states, 1)), hidden
 
@@ -101,16 +101,16 @@ class Piers(nn.Module):
         edge_w, ends_w = split_by_ends(self.gru.weight_ih_l0, self.node_size)
         # The ends' map as (node_size, 2 x 3 hidden) rows: the backward product of the node
         # states' gradient then reads it column-major, which at a few node channels MKL runs
-        # 3-4 x faster than row-major (a Piers training iteration on the beam 5 % faster)
+        # 3-4 x faster than row-major (a Piers training iteration on the beam 4-9 % faster)
         return torch.matmul(edge, edge_w.t()).add_(self.gru.bias_ih_l0), ends_w.t().contiguous()
 
     def _message_passing(
-        self, x: StepInputs, z: torch.Tensor, edge_gates: torch.Tensor, ends_w: torch.Tensor, hidden: torch.Tensor
+        self, x: StepInputs, z: torch.Tensor, edge_gates: torch.Tensor, ends_map: torch.Tensor, hidden: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """Eq. 9-10 ``message_passing`` times within one time step: node states, hidden."""
         frame = self._frame(x)
         for _ in range(self.message_passing):
-            ends = torch.matmul(z, ends_w).unflatten(-1, (2, -1))  # (B, N, 2, 3 hidden)
+            ends = torch.matmul(z, ends_map).unflatten(-1, (2, -1))  # (B, N, 2, 3 hidden)
             hidden, summed = self.gru.edge_step(edge_gates, ends, hidden, x.edges, frame)
             z = self._node_update(x, z, summed)
         return z, hidden
