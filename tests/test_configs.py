@@ -190,7 +190,9 @@ def test_a_models_settings_follow_the_scene_and_scale_and_the_command_line_wins(
     # the messages turned by the chord on the beam, as the paper's Piers does not at its own scale
     frames = [dict(model(*o).features.frame) for o in ([], ["scale=paper"], ["data=plate"])]
     assert frames == [{"chord": [0, 1]}, {}, {}]
-    assert model("data=plate").net.message_passing == 5 and model("data=plate", "scale=paper").net.message_passing == 20
+    plate, paper_plate = model("data=plate"), model("data=plate", "scale=paper")
+    assert (plate.net.message_passing, plate.net.node_size, paper_plate.net.message_passing) == (3, 32, 20)
+    assert (paper_plate.net.hidden_size, paper_plate.net.node_size, model("data=cloth").net.node_size) == (6, 9, 9)
     assert list(model("data=cloth").features.node) == ["velocity", "node_type"]
     assert model("data=plate", "model.window=7").window == 7
     assert model("model=baseline1", "data=flag_simple").net.message_passing == 15  # flag_simple's own entry

@@ -62,8 +62,8 @@ loads:
   white_noise:              # Gaussian nodal forces on every free node, fresh at every data step
     dofs: [x, y, z]
     force_std: [0.003, 3.0] # N per node and direction, log-uniform between trajectories
-    stratified: false       # true: a split's k-th of n trajectories draws from the k-th of n equal
-                            # log-bins, so the 4 validation trajectories span the test's loads too
+    stratified: true        # a split's k-th of n trajectories draws from the k-th of n equal log-bins,
+                            # so the 4 validation trajectories span the test's loads too (false: all at random)
 splits:                     # trajectory counts per scale; each split has its own seed
   train: {trajectories: "???", seed: 0, load: white_noise}
   valid: {trajectories: "???", seed: 1, load: white_noise}

@@ -37,7 +37,7 @@ net:
   _target_: src.models.piers.Piers
   hidden_size: ${setting:hidden_size}    # the first channels are the physical state (the six
                                          # element end forces on a beam), the rest start at zero
-  node_size: 9                           # node update output (Table A1: MLP 128*128*9)
+  node_size: ${setting:node_size}        # node update output (Table A1: MLP 128*128*9)
   width: 128
   layers: 2
   message_passing: ${setting:message_passing}   # per time step
@@ -54,6 +54,7 @@ settings:
     amplitude_features: []
     amplitude_loss_power: 0
     hidden_size: 6                       # the paper's: the six element end forces
+    node_size: 9
     features: {frame: {}}
     budget: 1.0
   beam:                                  # docs/learning_study.md
@@ -77,17 +78,23 @@ settings:
     batch_size: 30                       # and of Baseline I's 1000. Not on the elastoplastic beam, whose 100-step
     budget: 1.6                          # error it raised in both seeds tried (docs/learning_study.md)
   beam@tiny: {window: 10, batch_size: 4}
-  plate:                                 # Table A2: 20-step windows
+  plate:                                 # Table A2: 20-step windows; the rest docs/learning_study.md (plate)
     window: 20
     batch_size: 4
-    message_passing: 5                   # 20 in the paper (plate@paper): a 2-core budget
-    noise_std: 0.1
-    features:                            # previous velocity and acceleration, displacement, node type, loads
-      node: [prev_velocity, prev_acceleration, displacement, node_type]
+    hidden_size: 32                      # 6 GRU and 9 node channels were the plate's bottleneck (1-step 0.99 -> 0.64 x)
+    node_size: 32
+    message_passing: 3                   # 20 in the paper (plate@paper); 3 hops hold most of what is predictable
+    noise_std: 0.3                       # 0.1: rollouts diverge at the largest loads (step 114-172); 1.0: 1-step 0.78 x
+    features:                            # Baseline I's: Table A2's, the velocity at its own scale, the edges' motion
+      node: [displacement, velocity, prev_velocity, prev_acceleration, node_type]
       force: [external_force]
-      edge: [mesh_edge, world_edge]      # (u_ij, |u_ij|, x_ij, |x_ij|), Sec. 4.3
+      edge: [mesh_edge, world_edge, edge_displacement, edge_velocity]
       globals: []
-  plate@paper: {batch_size: 1, message_passing: 20}
+    amplitude_features: [velocity, prev_velocity, prev_acceleration, external_force, edge_velocity]   # as Baseline I's
+    amplitude_loss_power: 2
+  plate@paper: {batch_size: 1, message_passing: 20, hidden_size: 6, node_size: 9, noise_std: 0.1, amplitude_features: [],
+                amplitude_loss_power: 0, features: {node: [prev_velocity, prev_acceleration, displacement, node_type],
+                                                    edge: [mesh_edge, world_edge]}}   # Table A2
   plate@tiny: {window: 5, message_passing: 2}
   cloth: &cloth                          # Table A3: 20-step windows, 5 steps
     window: 20
