@@ -192,6 +192,25 @@ def test_amplitude_scaling_makes_the_prediction_scale_with_the_motion_and_the_lo
     assert not torch.allclose(predicted(plain, 1e-3)[0], 1e-3 * predicted(plain, 1.0)[0], rtol=1e-2)
 
 
+@pytest.mark.parametrize("relative", [False, True])
+def test_relative_training_noise_grows_with_the_windows_motion(data_dir, relative):
+    """``model.noise.relative``: a window whose motion is scaled by alpha about its current
+    state gets alpha times the noise (the same draw), so that amplitude-scaled inputs see
+    the same noise at every load; without it every window gets the same noise."""
+    _, module, windows = tiny_module(data_dir, "plate", "piers", f"++model.noise.relative={str(relative).lower()}")
+    d = torch.utils.data.default_collate([windows[3]])["displacement"]
+    alpha, current = 30.0, d[:, 2:3]
+    scaled = current + alpha * (d - current)
+
+    def noise(d: torch.Tensor) -> torch.Tensor:
+        torch.manual_seed(1)
+        noisy, _ = module._add_noise(d, d[:, 3:])
+        return noisy - d
+
+    assert noise(d).abs().max() > 0
+    torch.testing.assert_close(noise(scaled), (alpha if relative else 1.0) * noise(d), rtol=1e-4, atol=0.0)
+
+
 def test_amplitude_scaling_refuses_features_the_model_does_not_see(data_dir):
     with pytest.raises(ConfigError, match="model.amplitude.features names \\['wind'\\]"):
         tiny_module(data_dir, "plate", "baseline1", *AMPLITUDE[:2], "model.amplitude.features=[velocity,wind]")

@@ -138,7 +138,8 @@ def test_stratified_loads_give_each_trajectory_its_own_bin_of_the_span(tiny_plat
     _, scale = sample_loads(cfg.data, 3, 0, n, 2, plate.model, n)
     position = (np.log(scale) - low) / (high - low) * n  # in [k, k + 1) for trajectory k
     np.testing.assert_array_equal(np.floor(position), np.arange(n))
-    _, unstratified = sample_loads(tiny_plate().data, 3, 0, n, 2, plate.model, n)
+    plain = tiny_plate("data.loads.white_noise.stratified=false")
+    _, unstratified = sample_loads(plain.data, 3, 0, n, 2, plate.model, n)
     assert not (np.floor((np.log(unstratified) - low) / (high - low) * n) == np.arange(n)).all()
     _, second = sample_loads(cfg.data, 3, 2, 3, 2, plate.model, n)  # trajectories 2-4 in a batch of their own
     np.testing.assert_array_equal(second, scale[2:5])

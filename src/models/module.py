@@ -393,7 +393,14 @@ class SimulatorModule(L.LightningModule):
         windows this is MeshGraphNets' scheme exactly."""
         g = self.graph
         w = following.shape[1]
-        eps = torch.randn_like(d[:, 2 : w + 2]) * self.noise_scale.to(d.dtype) * (~g.fixed)
+        scale = self.noise_scale.to(d.dtype)
+        if self.hparams.noise.get("relative", False):
+            # in proportion to each window's own motion (its RMS step in training standard
+            # deviations): amplitude-scaled inputs then see the same noise at every load
+            unit = (scale / self.hparams.noise["std"]).clamp_min(torch.finfo(d.dtype).tiny)
+            steps = (d[:, 1:] - d[:, :-1]) / unit
+            scale = scale * steps.masked_fill(g.fixed, 0.0).square().mean((1, 2, 3), keepdim=True).sqrt()
+        eps = torch.randn_like(d[:, 2 : w + 2]) * scale * (~g.fixed)
         noisy = d.clone()
         noisy[:, 2 : w + 2] += eps
         return noisy, following + (1.0 - self.hparams.noise["gamma"]) * eps
