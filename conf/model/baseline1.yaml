@@ -28,6 +28,8 @@ loss:
 noise:
   std: ${setting:noise_std}              # x the std of one step's displacement change
   gamma: 0.1                             # MeshGraphNets' target correction
+                                         # ++model.noise.relative=true: std in proportion to each window's own
+                                         # motion (optional, off; docs/learning_study.md, plate)
 net:
   _target_: src.models.mpnn.EncodeProcessDecode
   latent: ${setting:latent}

@@ -33,6 +33,8 @@ loss:
 noise:
   std: ${setting:noise_std}              # x the std of one step's displacement change; the paper adds
   gamma: 0.1                             # noise on plate and cloth only
+                                         # ++model.noise.relative=true: std in proportion to each window's own
+                                         # motion (optional, off; docs/learning_study.md, plate)
 net:
   _target_: src.models.piers.Piers
   hidden_size: ${setting:hidden_size}    # the first channels are the physical state (the six
