@@ -197,7 +197,7 @@ def test_relative_training_noise_grows_with_the_windows_motion(data_dir, relativ
     """``model.noise.relative``: a window whose motion is scaled by alpha about its current
     state gets alpha times the noise (the same draw), so that amplitude-scaled inputs see
     the same noise at every load; without it every window gets the same noise."""
-    _, module, windows = tiny_module(data_dir, "plate", "piers", f"++model.noise.relative={str(relative).lower()}")
+    _, module, windows = tiny_module(data_dir, "plate", "piers", f"model.noise.relative={str(relative).lower()}")
     d = torch.utils.data.default_collate([windows[3]])["displacement"]
     alpha, current = 30.0, d[:, 2:3]
     scaled = current + alpha * (d - current)

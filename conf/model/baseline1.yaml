@@ -28,8 +28,7 @@ loss:
 noise:
   std: ${setting:noise_std}              # x the std of one step's displacement change
   gamma: 0.1                             # MeshGraphNets' target correction
-                                         # ++model.noise.relative=true: std in proportion to each window's own
-                                         # motion (optional, off; docs/learning_study.md, plate)
+  relative: ${setting:noise_relative}    # std in proportion to each window's own motion (its RMS step)
 net:
   _target_: src.models.mpnn.EncodeProcessDecode
   latent: ${setting:latent}
@@ -49,6 +48,7 @@ settings:
     latent: 128
     width: 128
     noise_std: 0.1
+    noise_relative: false                # true on the plate: diverged by step 150 (docs/learning_study.md)
     layer_norm: true
   beam:                                  # docs/learning_study.md
     batch_size: 256                      # 4 x the windows of 10 message-passing steps for the same time

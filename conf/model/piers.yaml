@@ -33,8 +33,7 @@ loss:
 noise:
   std: ${setting:noise_std}              # x the std of one step's displacement change; the paper adds
   gamma: 0.1                             # noise on plate and cloth only
-                                         # ++model.noise.relative=true: std in proportion to each window's own
-                                         # motion (optional, off; docs/learning_study.md, plate)
+  relative: ${setting:noise_relative}    # std in proportion to each window's own motion (its RMS step)
 net:
   _target_: src.models.piers.Piers
   hidden_size: ${setting:hidden_size}    # the first channels are the physical state (the six
@@ -55,6 +54,7 @@ settings:
     free_running: 0
     amplitude_features: []
     amplitude_loss_power: 0
+    noise_relative: false
     hidden_size: 6                       # the paper's: the six element end forces
     node_size: 9
     features: {frame: {}}
@@ -87,6 +87,7 @@ settings:
     node_size: 32
     message_passing: 3                   # 20 in the paper (plate@paper); 3 hops hold most of what is predictable
     noise_std: 0.3                       # 0.1: rollouts diverge at the largest loads (step 114-172); 1.0: 1-step 0.78 x
+    noise_relative: true                 # with 350-step validation rollouts: finite in 3 of 3 seeds, 1 of 2 without
     features:                            # Baseline I's: Table A2's, the velocity at its own scale, the edges' motion
       node: [displacement, velocity, prev_velocity, prev_acceleration, node_type]
       force: [external_force]
@@ -94,9 +95,10 @@ settings:
       globals: []
     amplitude_features: [velocity, prev_velocity, prev_acceleration, external_force, edge_velocity]   # as Baseline I's
     amplitude_loss_power: 2
-  plate@paper: {batch_size: 1, message_passing: 20, hidden_size: 6, node_size: 9, noise_std: 0.1, amplitude_features: [],
-                amplitude_loss_power: 0, features: {node: [prev_velocity, prev_acceleration, displacement, node_type],
-                                                    edge: [mesh_edge, world_edge]}}   # Table A2
+  plate@paper: {batch_size: 1, message_passing: 20, hidden_size: 6, node_size: 9, noise_std: 0.1, noise_relative: false,
+                amplitude_features: [], amplitude_loss_power: 0,
+                features: {node: [prev_velocity, prev_acceleration, displacement, node_type],
+                           edge: [mesh_edge, world_edge]}}   # Table A2
   plate@tiny: {window: 5, message_passing: 2}
   cloth: &cloth                          # Table A3: 20-step windows, 5 steps
     window: 20

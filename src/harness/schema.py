@@ -57,7 +57,7 @@ class Loss(Group):
 class Noise(Group):
     std: NonNegativeFloat
     gamma: Annotated[float, Field(ge=0, le=1)]
-    relative: bool = False  # optional: std in proportion to each window's own motion
+    relative: bool = False  # std in proportion to each window's own motion (a model may leave it out)
 
 
 class Amplitude(Group):

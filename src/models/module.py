@@ -394,7 +394,7 @@ class SimulatorModule(L.LightningModule):
         g = self.graph
         w = following.shape[1]
         scale = self.noise_scale.to(d.dtype)
-        if self.hparams.noise.get("relative", False):
+        if self.hparams.noise.get("relative", False):  # absent from the checkpoints made before the key
             # in proportion to each window's own motion (its RMS step in training standard
             # deviations): amplitude-scaled inputs then see the same noise at every load
             unit = (scale / self.hparams.noise["std"]).clamp_min(torch.finfo(d.dtype).tiny)
