@@ -42,8 +42,15 @@ callbacks:               # Lightning callbacks, instantiated in this order
     filename: "step_{step:06d}"
     monitor: val/rollout_rmse            # the best model is the one that rolls out best
     mode: min
-    save_last: true
+    save_last: false                     # Lightning (2.6) rewrites its last.ckpt only with a new best
     auto_insert_metric_name: false
+  latest_checkpoint:                     # last.ckpt at every validation: what a killed run resumes from
+    _target_: lightning.pytorch.callbacks.ModelCheckpoint
+    dirpath: ${paths.output_dir}/checkpoints
+    filename: last
+    monitor: null                        # the latest, kept whatever its score
+    save_top_k: 1
+    enable_version_counter: false        # overwritten in place, never last-v1.ckpt
   lr_monitor:
     _target_: lightning.pytorch.callbacks.LearningRateMonitor
     logging_interval: step

@@ -88,6 +88,20 @@ def test_killed_training_resumes_and_ends_with_the_same_metrics(tmp_path, data_d
         b["one_step_rmse"], b["rollout_rmse"], b["train_steps"])
 
 
+def test_the_last_checkpoint_is_the_latest_validations_not_the_best(tmp_path, data_dir, monkeypatch):
+    """A killed run resumes from last.ckpt, so it must hold the latest validated state even
+    when that validation scored worse than an earlier one (here every one does)."""
+    import src.models.module as module_file
+
+    scores = iter(range(1, 1000))
+    monkeypatch.setattr(module_file, "rmse", lambda pred, truth: torch.tensor(float(next(scores))))
+    cfg = tiny(tmp_path, data_dir, "model=baseline1", "train.max_steps=60", "train.val_every=20")
+    metrics = train_and_evaluate(cfg)
+    assert metrics["best_checkpoint"] == "step_000020.ckpt"
+    assert torch.load(tmp_path / "checkpoints" / "last.ckpt", weights_only=False)["global_step"] == 60
+    assert sorted(p.name for p in (tmp_path / "checkpoints").iterdir()) == ["last.ckpt", "step_000020.ckpt"]
+
+
 def test_finished_run_is_not_repeated_and_another_config_is_not_overwritten(tmp_path, data_dir):
     first = train_and_evaluate(tiny(tmp_path, data_dir))
     stamp = (tmp_path / "metrics.json").stat().st_mtime_ns

@@ -38,9 +38,11 @@ if TYPE_CHECKING:
 
 REPAIR = "rerun its run with overwrite=true"
 STUDIES = "sweeps"  # runs/<STUDIES>/<study>/...: the runs of a study, reported on their own
-# Keys that say where or how fast a run goes, or how it is reported, not what it computes;
-# model.settings is the table the model's values were read from (the values count).
-NOT_RESULTS = ("paths", "threads", "ckpt_path", "overwrite", "optimized_horizon", "logger", "sweep", "model.settings")
+# Keys that say where or how fast a run goes, how its checkpoints are kept or how it is
+# reported, not what it computes; model.settings is the table the model's values were read
+# from (the values count).
+NOT_RESULTS = ("paths", "threads", "ckpt_path", "overwrite", "optimized_horizon", "logger", "sweep", "model.settings",
+               "callbacks.model_checkpoint.save_last", "callbacks.latest_checkpoint")
 IN_PATH = ("data", "scale", "model", "ablation", "seed")  # choices the folder's path names already
 # Overrides that pick or place runs rather than change one (their effect is in the config).
 PLACING = ("experiment", "sweeps", "launcher", *NOT_RESULTS)
