@@ -130,12 +130,15 @@ def permuted_graph(graph_args, perm):
     return MeshGraph(reference[perm], mesh_pos[perm], inverse[cells], node_type[perm], boundary[perm], dt, g)
 
 
-@pytest.mark.parametrize("model", ["piers", "baseline1"])
-def test_predictions_do_not_depend_on_node_numbering(mesh_runs, model):
+@pytest.mark.parametrize("model, features", [
+    ("piers", []), ("baseline1", []),
+    ("baseline1", ["model.features.node=[displacement,velocity,rest_position,node_type]"]),  # where each node is
+])
+def test_predictions_do_not_depend_on_node_numbering(mesh_runs, model, features):
     _, runs = mesh_runs
     cfg = runs["plate", "Piers"][0]
     cfg = compose_config("run", ["scale=tiny", "data=plate", f"model={model}", f"paths.data_dir={cfg.paths.data_dir}",
-                                 "paths.output_dir=/unused"])
+                                 "paths.output_dir=/unused", *features])
     dm, module = untrained(cfg)
     train = dm.sets["train"]
     args = (train["reference_position"], train["mesh_pos"], train["cells"], train["node_type"], train["boundary"],

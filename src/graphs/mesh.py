@@ -17,7 +17,9 @@ from src.graphs.history import KINEMATIC_FEATURES, kinematic_features
 from src.kinematics import velocity
 
 NODE_TYPES = 9  # size of MeshGraphNets' node-type one-hot
-NODE_FEATURES = {**KINEMATIC_FEATURES, "node_type": NODE_TYPES, "external_force": 3, "wind": 3}  # loads: either
+NODE_FEATURES = {  # loads: external_force or wind; rest_position: where on the mesh a node is (not in the paper)
+    **KINEMATIC_FEATURES, "node_type": NODE_TYPES, "rest_position": 3, "external_force": 3, "wind": 3,
+}
 EDGE_FEATURES = {  # (u, |u|); (x, |x|) at n, n-1; d_j - d_i at n and its rate
     "mesh_edge": 3, "world_edge": 4, "prev_world_edge": 4, "edge_displacement": 3, "edge_velocity": 3,
 }
@@ -58,7 +60,9 @@ class MeshGraph(FixedGraph):
         self, history: torch.Tensor, force: torch.Tensor | None, names: Collection[str] | None = None
     ) -> dict[str, torch.Tensor]:
         make = kinematic_features(history, self.dt)
-        make["node_type"] = lambda: self.node_type.to(history.dtype).expand(*history.shape[:-3], *self.node_type.shape)
+        lead = history.shape[:-3]
+        make["node_type"] = lambda: self.node_type.to(history.dtype).expand(*lead, *self.node_type.shape)
+        make["rest_position"] = lambda: self.reference.to(history.dtype).expand(*lead, *self.reference.shape)
         if force is not None:
             make[self.loads] = lambda: force
         return self.selected(names, make)
