@@ -119,3 +119,6 @@ def test_a_model_is_placed_against_the_solver_variants_that_beat_it_on_both_erro
     assert line == "- M (0.0001 s per trajectory-step): 10: dominated by coarse; 20: dominated by coarse"
     rows[-1]["rollout_rmse"]["20"] = 3.0  # both seeds finite and better than the coarse solver at 20
     assert front_lines(rows, [10, 20])[0].endswith("10: dominated by coarse; 20: on the front")
+    rows[-1].update(seconds_per_step=1e-6, rollout_rmse={"10": 2.0})  # faster than every solver, diverged by 20
+    rows[-2].update(seconds_per_step=1e-6)
+    assert front_lines(rows, [10, 20])[0].endswith("10: on the front; 20: diverged")

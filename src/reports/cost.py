@@ -55,7 +55,7 @@ def front_lines(rows: list[dict[str, Any]], horizons: list[int]) -> list[str]:
     """Where each learned model (mean over its seeds) stands against the solver variants at
     each horizon: the variants both no slower per step and no less accurate ("dominated by"),
     or on the front where there is none; a model with a diverged seed is dominated by every
-    variant that stays finite."""
+    variant that stays finite, and where none is as fast it is "diverged": never on the front."""
     solvers = [r for r in rows if r.get("train_seconds") is None and r.get("seconds_per_step")]
     lines = []
     for model in dict.fromkeys(r["model"] for r in rows if "model" in r):
@@ -68,7 +68,9 @@ def front_lines(rows: list[dict[str, Any]], horizons: list[int]) -> list[str]:
             better = [s["method"].removeprefix("Solver: ") for s in solvers
                       if s["rollout_rmse"].get(str(h)) is not None and s["seconds_per_step"] <= cost
                       and (error is None or s["rollout_rmse"][str(h)] <= error)]
-            verdicts.append(f"{h}: " + (f"dominated by {', '.join(better)}" if better else "on the front"))
+            where = "on the front" if error is not None else "diverged"
+            where = f"dominated by {', '.join(better)}" if better else where
+            verdicts.append(f"{h}: {where}")
         lines.append(f"- {model} ({cost:.3g} s per trajectory-step): " + "; ".join(verdicts))
     return lines
 
