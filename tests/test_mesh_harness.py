@@ -130,10 +130,10 @@ def permuted_graph(graph_args, perm):
     return MeshGraph(reference[perm], mesh_pos[perm], inverse[cells], node_type[perm], boundary[perm], dt, g)
 
 
-@pytest.mark.parametrize("model, features", [
-    ("piers", []), ("baseline1", []),
-    ("baseline1", ["model.features.node=[displacement,velocity,rest_position,node_type]"]),  # where each node is
-])
+WITH_POSITION = "model.features.node=[displacement,velocity,prev_velocity,prev_acceleration,rest_position,node_type]"
+
+
+@pytest.mark.parametrize("model, features", [("piers", []), ("baseline1", []), ("baseline1", [WITH_POSITION])])
 def test_predictions_do_not_depend_on_node_numbering(mesh_runs, model, features):
     _, runs = mesh_runs
     cfg = runs["plate", "Piers"][0]
