@@ -42,9 +42,9 @@ callbacks:               # Lightning callbacks, instantiated in this order
     filename: "step_{step:06d}"
     monitor: val/rollout_rmse            # the best model is the one that rolls out best
     mode: min
-    save_last: false                     # Lightning (2.6) rewrites its last.ckpt only with a new best
     auto_insert_metric_name: false
   latest_checkpoint:                     # last.ckpt at every validation: what a killed run resumes from
+                                         # (Lightning 2.6's save_last rewrites it only with a new best)
     _target_: lightning.pytorch.callbacks.ModelCheckpoint
     dirpath: ${paths.output_dir}/checkpoints
     filename: last

@@ -42,7 +42,7 @@ STUDIES = "sweeps"  # runs/<STUDIES>/<study>/...: the runs of a study, reported 
 # reported, not what it computes; model.settings is the table the model's values were read
 # from (the values count).
 NOT_RESULTS = ("paths", "threads", "ckpt_path", "overwrite", "optimized_horizon", "logger", "sweep", "model.settings",
-               "callbacks.model_checkpoint.save_last", "callbacks.latest_checkpoint")
+               "callbacks.latest_checkpoint")
 IN_PATH = ("data", "scale", "model", "ablation", "seed")  # choices the folder's path names already
 # Overrides that pick or place runs rather than change one (their effect is in the config).
 PLACING = ("experiment", "sweeps", "launcher", *NOT_RESULTS)
