@@ -40,7 +40,7 @@ callbacks:               # Lightning callbacks, instantiated in this order
     _target_: lightning.pytorch.callbacks.ModelCheckpoint
     dirpath: ${paths.output_dir}/checkpoints
     filename: "step_{step:06d}"
-    monitor: val/rollout_rmse            # the best model is the one that rolls out best
+    monitor: ${train.checkpoint_by}      # the scale's choice: by default the one that rolls out best
     mode: min
     auto_insert_metric_name: false
   latest_checkpoint:                     # last.ckpt at every validation: what a killed run resumes from

@@ -17,7 +17,7 @@ from src.common.errors import ConfigError
 from src.common.schema import check
 from src.data.trajectories import FIRST_START, Trajectories
 from src.harness.schema import Eval
-from src.metrics import divergence_step, rmse, rollout_rmse, zero_acceleration_one_step
+from src.metrics import divergence_step, rmse, rollout_rmse, zero_acceleration_one_step, zero_acceleration_rollout
 from src.models.rollout import one_step, rollout
 from src.scenes import scene_module
 
@@ -59,9 +59,7 @@ def evaluate(
     pred, extras = rollout(module, windows, start=FIRST_START, steps=horizon)
     rollout_seconds = time.perf_counter() - begin
     truth = windows.displacement[:, 3 : 3 + horizon]
-    steps = torch.arange(1, horizon + 1, dtype=truth.dtype)[None, :, None, None]
-    start, before = windows.displacement[:, 2:3], windows.displacement[:, 1:2]
-    reference = start + steps * (start - before)  # zero acceleration from the start
+    reference = zero_acceleration_rollout(windows.displacement, FIRST_START, horizon)
     threshold = float(eval_cfg.divergence_factor) * float(truth.abs().max())
     diverged = divergence_step(pred, truth, threshold)
 

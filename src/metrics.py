@@ -17,6 +17,14 @@ def zero_acceleration_one_step(displacement: torch.Tensor) -> torch.Tensor:
     return 2 * displacement[:, 2:-1] - displacement[:, 1:-2]
 
 
+def zero_acceleration_rollout(displacement: torch.Tensor, start: int, steps: int) -> torch.Tensor:
+    """The reference predictor rolled out from the recorded steps start-1 and start: its
+    prediction of steps start+1 .. start+steps of ``(R, T, ...)`` trajectories."""
+    now, before = displacement[:, start : start + 1], displacement[:, start - 1 : start]
+    k = torch.arange(1, steps + 1, dtype=displacement.dtype).view(1, steps, *[1] * (displacement.dim() - 2))
+    return now + k * (now - before)
+
+
 def divergence_step(pred: torch.Tensor, truth: torch.Tensor, threshold: float) -> int | None:
     """First rollout step (1-based) at which any trajectory is non-finite or off by
     more than ``threshold``; None if the rollout never diverges. ``(R, H, ...)``."""

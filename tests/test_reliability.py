@@ -102,6 +102,39 @@ def test_the_last_checkpoint_is_the_latest_validations_not_the_best(tmp_path, da
     assert sorted(p.name for p in (tmp_path / "checkpoints").iterdir()) == ["last.ckpt", "step_000020.ckpt"]
 
 
+def test_the_stable_one_step_criterion_passes_over_validations_whose_rollouts_fail(tmp_path, data_dir, monkeypatch):
+    """train.checkpoint_by=val/stable_one_step_rmse (the plate's): the best checkpoint is the
+    lowest validation one-step error among the validations whose rollouts stay finite and
+    below zero acceleration's. Scripted validations at steps 20..100: one-step errors
+    falling 5, 4, 3, 2, 1; rollouts NaN at the 1st and 4th, exact at the 2nd and 3rd, worse
+    than zero acceleration at the 5th. The 3rd's checkpoint must be kept."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    import src.models.module as module_file
+
+    nan = lambda truth: torch.full_like(truth, float("nan"))  # noqa: E731
+    fates = iter([nan, lambda truth: truth, lambda truth: truth, nan, lambda truth: truth + 1.0])
+    one_step = iter([5.0, 4.0, 3.0, 2.0, 1.0])
+    epoch_end = SimulatorModule.on_validation_epoch_end
+
+    def scripted_rollout(module, windows, start, steps):
+        return next(fates)(windows.displacement[:, start + 1 : start + 1 + steps]), {}
+
+    def scripted_one_step(module):
+        module._one_step_sums["one_step_sq"] = next(one_step) ** 2 * module._one_step_sums_count
+        epoch_end(module)
+
+    monkeypatch.setattr(module_file, "rollout", scripted_rollout)
+    monkeypatch.setattr(SimulatorModule, "on_validation_epoch_end", scripted_one_step)
+    cfg = tiny(tmp_path, data_dir, "model=baseline1", "train.max_steps=100", "train.val_every=20",
+               "train.checkpoint_by=val/stable_one_step_rmse")
+    assert train_and_evaluate(cfg)["best_checkpoint"] == "step_000060.ckpt"
+    events = EventAccumulator(str(tmp_path / "tensorboard"), size_guidance={"scalars": 0})
+    events.Reload()
+    inf = float("inf")
+    assert [e.value for e in events.Scalars("val/stable_one_step_rmse")] == [inf, 4.0, 3.0, inf, inf]
+
+
 def test_finished_run_is_not_repeated_and_another_config_is_not_overwritten(tmp_path, data_dir):
     first = train_and_evaluate(tiny(tmp_path, data_dir))
     stamp = (tmp_path / "metrics.json").stat().st_mtime_ns

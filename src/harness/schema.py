@@ -25,6 +25,7 @@ class Train(Group):
     log_every: PositiveInt
     stride: PositiveInt
     val_horizon: PositiveInt
+    checkpoint_by: Literal["val/rollout_rmse", "val/stable_one_step_rmse"]  # logged by src/models/module.py
     val_starts: Annotated[list[PositiveInt], Field(min_length=1)]
     val_steps: PositiveInt
     lr_start: PositiveFloat

@@ -32,7 +32,7 @@ from src.data.trajectories import FIRST_START, Trajectories
 from src.graphs import graph_module
 from src.graphs.statistics import Statistics
 from src.kinematics import acceleration, integrate
-from src.metrics import rmse
+from src.metrics import rmse, zero_acceleration_rollout
 from src.models.graph_inputs import StepInputs
 from src.models.groups import graphs_per_block, losses_in_groups
 from src.models.incidence import EdgeIndex
@@ -493,19 +493,26 @@ class SimulatorModule(L.LightningModule):
         windows = self._validation_windows()
         truth = windows.displacement[:, 3:]
         pred, _ = rollout(self, windows, start=FIRST_START, steps=truth.shape[1])
-        self.log("val/rollout_rmse", rmse(pred, truth), sync_dist=True)
+        error = rmse(pred, truth)
+        self.log("val/rollout_rmse", error, sync_dist=True)
+        reference = rmse(zero_acceleration_rollout(windows.displacement, FIRST_START, truth.shape[1]), truth)
+        self._rollout_stable = error < reference  # false for a NaN error too
         self._one_step_sums = {"one_step_sq": 0.0, "zero_acceleration_sq": 0.0}
         self._one_step_sums_count = 0
 
     def on_validation_epoch_end(self) -> None:
         """The one-step RMSE of the validation loss's teacher-forced steps beside zero
         acceleration's (how far training has got), from the validation steps' own
-        predictions: no second pass over the split."""
+        predictions: no second pass over the split. ``val/stable_one_step_rmse`` is the
+        same RMSE where this validation's rollouts stay finite and below zero
+        acceleration's error, infinite elsewhere: a checkpoint criterion that asks for
+        both (the plate's, docs/learning_study.md)."""
         if not self._one_step_sums_count:
             return
         one, zero = (math.sqrt(v / self._one_step_sums_count) for v in self._one_step_sums.values())
         self.log("val/one_step_rmse", one, sync_dist=True)
         self.log("val/one_step_vs_zero_acceleration", one / zero, sync_dist=True)
+        self.log("val/stable_one_step_rmse", one if self._rollout_stable else math.inf, sync_dist=True)
 
     def _validation_windows(self) -> Trajectories:
         """The validation trajectories cut at ``val_starts``, ``val_horizon`` steps long or as

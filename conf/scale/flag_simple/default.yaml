@@ -15,6 +15,7 @@ train:
   val_every: ${training_steps:50}   # x the model's budget: 20 validations a run, readable learning curves, a finer choice of the best checkpoint
   log_every: 10            # training losses logged every this many steps
   val_horizon: 100
+  checkpoint_by: val/rollout_rmse   # the validation metric whose lowest value picks the checkpoint
   gradient_clip: 1.0
   lr_start: 1.0e-3
   lr_end: 1.0e-5

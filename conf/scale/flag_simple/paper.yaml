@@ -16,6 +16,7 @@ train:
   val_every: ${training_steps:10000}
   log_every: 100            # training losses logged every this many steps
   val_horizon: 398
+  checkpoint_by: val/rollout_rmse   # the validation metric whose lowest value picks the checkpoint
   gradient_clip: 1.0
   lr_start: 1.0e-3
   lr_end: 1.0e-5

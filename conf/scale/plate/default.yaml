@@ -15,6 +15,8 @@ train:
   val_every: ${training_steps:30}   # x the model's budget: 20 validations a run, readable learning curves, a finer choice of the best checkpoint
   log_every: 10            # training losses logged every this many steps
   val_horizon: 350             # the test's: checkpoints whose long rollouts diverge are not chosen
+  checkpoint_by: val/stable_one_step_rmse   # the lowest one-step error among validations whose
+                                # rollouts stay finite and below zero acceleration's (docs/learning_study.md)
   gradient_clip: 1.0
   lr_start: 1.0e-3               # Sec. 4.3: 1e-4 -> 1e-6; at 600 steps 1e-3 (docs/learning_study.md)
   lr_end: 1.0e-6

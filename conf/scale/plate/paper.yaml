@@ -15,6 +15,7 @@ train:                           # Sec. 4.3, Table A2
   val_every: ${training_steps:10000}
   log_every: 100            # training losses logged every this many steps
   val_horizon: 350
+  checkpoint_by: val/rollout_rmse   # the validation metric whose lowest value picks the checkpoint
   gradient_clip: 1.0
   lr_start: 1.0e-4
   lr_end: 1.0e-6

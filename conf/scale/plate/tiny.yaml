@@ -15,6 +15,7 @@ train:
   val_every: ${training_steps:3}
   log_every: 1            # training losses logged every this many steps
   val_horizon: 10
+  checkpoint_by: val/stable_one_step_rmse   # as the default scale's
   gradient_clip: 1.0
   lr_start: 1.0e-4
   lr_end: 1.0e-6
