@@ -21,7 +21,7 @@ from src.harness.build import build_module, signature
 from src.kinematics import acceleration
 from src.models.module import SimulatorModule
 from src.models.rollout import flushing_subnormals, rollout
-from src.reports.tables import REFERENCE, collect, format_table, summarise, write_tables
+from src.reports.tables import REFERENCE, collect, format_table, summarise, table_runs, write_tables
 from src.run import check_checkpoint, train_and_evaluate
 from tests.conftest import compose_config, run_main
 
@@ -351,6 +351,27 @@ def test_table_experiment_runs_as_a_multirun_and_skips_undefined_pairs(tmp_path,
     table, _ = collect(tmp_path / "runs")
     assert sorted(set(table["label"]) - {REFERENCE}) == ["Baseline I", "Baseline II", "Baseline III", "Linear oracle",
                                                          "Piers"]
+
+
+def test_a_table_rerun_with_another_config_replaces_the_old_configs_runs(finished_runs, tmp_path):
+    """A default changed and the table rerun: the new config's folder (another hash) lies
+    beside the old one. The table, the stress cases and the cost report take the newest
+    config's seeds only, never an average of both; the old folder is named as replaced."""
+    metrics = json.loads((finished_runs["Piers"][2] / "metrics.json").read_text())
+    table = tmp_path / "runs" / "elastic_beam" / "tiny"
+    for folder, date, error, seeds in (("piers-none-0ld", "2026-01-01T00:00:00+00:00", 1.0, (0, 1)),
+                                       ("piers-none-new", "2026-02-01T00:00:00+00:00", 3.0, (0,))):
+        for seed in seeds:
+            (table / folder / f"seed{seed}").mkdir(parents=True)
+            record = metrics | {"date": date, "one_step_rmse": error, "seed": seed, "overrides": {}}
+            (table / folder / f"seed{seed}" / "metrics.json").write_text(json.dumps(record))
+    df, _ = collect(tmp_path / "runs")
+    piers = df[(df["label"] == "Piers") & (df["quantity"] == "displacement")]
+    assert list(piers.loc[piers["paper"], "one_step_rmse"]) == [3.0]
+    assert set(piers.loc[~piers["paper"], "superseded_by"]) == {str(table / "piers-none-new")}
+    assert summarise(df[df["paper"]]).loc["Piers", ("seeds", "n")] == 1
+    assert [(r["dir"].parent.name, r["one_step_rmse"]) for r in table_runs(tmp_path, "elastic_beam", "tiny")] == [
+        ("piers-none-new", 3.0)]
 
 
 def test_a_folder_holding_another_configs_run_is_refused(tmp_path, data_dir):

@@ -32,13 +32,31 @@ def table_runs(results_dir: str | Path, scene: str, scale: str) -> list[dict[str
     (``dir``) and row label (``row``)."""
     folder = Path(results_dir) / "runs" / str(scene) / str(scale)
     runs = [read_metrics(p) | {"dir": p.parent} for p in sorted(folder.glob("*/seed*/metrics.json"))]
-    runs = [r for r in runs if r.get("best_checkpoint") and not r.get("overrides")]
+    replaced = superseded(runs)
+    runs = [r for r in runs if r.get("best_checkpoint") and not r.get("overrides") and r["dir"].parent not in replaced]
     if not runs:
         raise ConfigError(f"no finished runs under {folder}: run `python -m src.run experiment=...` first")
     runs.sort(key=lambda r: (ROWS.index(r["label"]) if r["label"] in ROWS else len(ROWS), r["seed"]))
     for r in runs:
         r["row"] = r["label"] if r["seed"] == 0 else f"{r['label']} (seed {r['seed']})"
     return runs
+
+
+def superseded(runs: list[dict[str, Any]]) -> dict[Path, Path]:
+    """The config folders of a paper table's runs (``metrics.json`` with their ``dir``) that
+    another folder of the same model replaces, each with the one that does: the folder
+    whose latest run is the newest. A table rerun after a default changed writes the new
+    config's folder (another hash) beside the old one, whose runs must not be averaged
+    with the new ones."""
+    newest: dict[tuple[str, str, str], tuple[str, Path]] = {}
+    for r in runs:
+        if r.get("overrides") or (r.get("sweep") or {}).get("study"):
+            continue
+        key, folder = (r["scene"], r["scale"], r["label"]), Path(r["dir"]).parent
+        if key not in newest or r["date"] > newest[key][0]:
+            newest[key] = (r["date"], folder)
+    folders = {Path(r["dir"]).parent: (r["scene"], r["scale"], r["label"]) for r in runs}
+    return {f: newest[k][1] for f, k in folders.items() if k in newest and newest[k][1] != f}
 
 
 def run_folders(runs: Path) -> list[Path]:
@@ -49,17 +67,22 @@ def run_folders(runs: Path) -> list[Path]:
 
 def collect(runs: Path | list[Path]) -> tuple[pd.DataFrame, list[str]]:
     """One row per completed run (and per extra target and reference) of the folder
-    ``runs`` or of the run folders listed; the folders of runs that did not finish."""
-    records, incomplete = [], []
+    ``runs`` or of the run folders listed; the folders of runs that did not finish. A
+    paper table's run whose config another replaces (``superseded``) is no paper run:
+    its rows name the folder that replaces it (``superseded_by``)."""
+    finished, incomplete = [], []
     for job in run_folders(runs) if isinstance(runs, Path) else runs:
         path = job / "metrics.json"
         if (job / "skipped.txt").exists() and not path.exists():  # an undefined model/ablation pair in a grid
             continue
         try:
-            m = read_metrics(path)
+            finished.append(read_metrics(path) | {"dir": job})
         except DataError:
             incomplete.append(str(job))
-            continue
+    replaced = superseded(finished)
+    records = []
+    for m in finished:
+        job = m["dir"]
         row = {
             k: m[k]
             for k in (
@@ -85,7 +108,9 @@ def collect(runs: Path | list[Path]) -> tuple[pd.DataFrame, list[str]]:
         study = sweep.get("name") if sweep.get("study") else None
         overrides = {k: str(v) for k, v in (m.get("overrides") or {}).items()}
         row.update(study=study, overrides=overrides, sweep_x=sweep.get("x"), run_dir=str(job))
-        row.update(paper=study is None and not overrides)  # a run of the paper's table: no values of its own
+        newer = replaced.get(job.parent)
+        # A run of the paper's table: no values of its own, and its config the model's newest.
+        row.update(paper=study is None and not overrides and newer is None, superseded_by=newer and str(newer))
         row.update(sweep_label=sweep.get("label"), split=m.get("split", "test"))
         row.update({int(h): v for h, v in m["rollout_rmse"].items()})
         records.append(row)
