@@ -74,9 +74,10 @@ def main(argv: list[str] | None = None) -> None:
     if any((args.out / "bench").glob("*.csv")):
         print(f"wrote {write_bench_summary(args.out / 'bench')}")
     print(f"wrote {write_index(args.out)}")
-    replaced = df.dropna(subset="superseded_by").drop_duplicates("run_dir")
-    for run, newer in zip(replaced["run_dir"], replaced["superseded_by"]):
-        print(f"left out of the paper's tables: {run}, an older config than {newer}")
+    replaced = df.dropna(subset="superseded_by")
+    replaced = replaced.assign(folder=replaced["run_dir"].map(lambda p: str(Path(p).parent)))
+    for folder, newer in replaced.drop_duplicates("folder")[["folder", "superseded_by"]].itertuples(index=False):
+        print(f"left out of the paper's tables: {folder}, an older config than {newer}")
     others = df.loc[~df["paper"] & df["study"].isna() & df["superseded_by"].isna(), "run_dir"].unique()
     if len(others):
         print(f"left out of the paper's tables: {len(others)} runs given values of their own on the command line "

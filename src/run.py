@@ -144,7 +144,11 @@ def train(cfg: DictConfig, out: Path, full_hash: str) -> dict[str, Any]:
         best = solve(module, dm, trainer, out)
     else:
         trainer.fit(module, datamodule=dm, ckpt_path=ckpt_path)
-        best = trainer.checkpoint_callback.best_model_path if trainer.checkpoint_callback else ""
+        chosen = trainer.checkpoint_callback
+        best = chosen.best_model_path if chosen else ""
+        if chosen and chosen.best_model_score is not None and not torch.isfinite(chosen.best_model_score):
+            log.warning(f"no validation scored a finite {chosen.monitor} (train.checkpoint_by): the checkpoint kept, "
+                        f"{Path(best).name}, is the first validation's")
     if trainer.global_rank != 0:  # under DDP the other processes only train
         return {}
     train_seconds = module.train_seconds

@@ -135,6 +135,18 @@ def test_the_stable_one_step_criterion_passes_over_validations_whose_rollouts_fa
     assert [e.value for e in events.Scalars("val/stable_one_step_rmse")] == [inf, 4.0, 3.0, inf, inf]
 
 
+def test_a_run_with_no_stable_validation_says_which_checkpoint_it_kept(tmp_path, data_dir, monkeypatch, caplog):
+    import src.models.module as module_file
+
+    monkeypatch.setattr(module_file, "rollout", lambda module, windows, start, steps: (
+        torch.full_like(windows.displacement[:, start + 1 : start + 1 + steps], float("nan")), {}))
+    cfg = tiny(tmp_path, data_dir, "model=baseline1", "train.max_steps=40", "train.val_every=20",
+               "train.checkpoint_by=val/stable_one_step_rmse")
+    assert train_and_evaluate(cfg)["best_checkpoint"] == "step_000020.ckpt"
+    assert "no validation scored a finite val/stable_one_step_rmse (train.checkpoint_by): the checkpoint kept, " \
+           "step_000020.ckpt, is the first validation's" in caplog.text
+
+
 def test_finished_run_is_not_repeated_and_another_config_is_not_overwritten(tmp_path, data_dir):
     first = train_and_evaluate(tiny(tmp_path, data_dir))
     stamp = (tmp_path / "metrics.json").stat().st_mtime_ns
