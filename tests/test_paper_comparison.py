@@ -48,6 +48,16 @@ def test_cells_set_the_papers_value_beside_ours_and_count_agreeing_orderings(tmp
     assert "Why they differ, as far as known: budget" in text
 
 
+def test_a_baseline_that_diverged_counts_as_less_accurate_than_piers(tmp_path, paper_file):
+    # Ours: Piers worse than Baseline I at 1 and 100 steps; Baseline I diverged by 200, so
+    # Piers is the more accurate there. The paper: Piers better at 1 and 100, worse at 200.
+    df = runs({"Piers": (2e-4, 3e-3, 5e-3), "Baseline I": (1e-4, 2e-3, None), REFERENCE: (3e-4, 4e-3, 8e-3)})
+    text = write_paper_comparison(df, tmp_path, paper_file).read_text()
+    assert "Piers is the more accurate at 2 of 3 horizons in the paper, at 1 here" in text
+    assert "the two agree at 0 of 3" in text
+    assert "- Baseline I beats zero acceleration here at 2 of 3 horizons." in text
+
+
 def test_a_model_not_run_is_said_so_and_not_counted(tmp_path, paper_file):
     df = runs({"Piers": (2e-4, 3e-3, 5e-3), REFERENCE: (3e-4, 4e-3, 8e-3)})
     text = write_paper_comparison(df, tmp_path, paper_file).read_text()

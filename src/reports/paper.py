@@ -30,6 +30,13 @@ def _ours(summary: pd.DataFrame, label: str, col) -> float:
     return summary.loc[label, (col, "mean")] if label in summary.index else float("nan")
 
 
+def _error(summary: pd.DataFrame, label: str, col) -> float:
+    """``_ours`` for an ordering: a model that ran and has no mean there (some seed's
+    rollout diverged before) is the least accurate, not incomparable (NaN)."""
+    value = _ours(summary, label, col)
+    return float("inf") if pd.isna(value) else value
+
+
 def _cell(paper: float | None, ours: float, ran: bool) -> str:
     mine = "not run" if not ran else "diverged" if pd.isna(ours) else f"{ours:.3g}"
     return f"{paper:.3g} / {mine}" if paper is not None else f"- / {mine}"
@@ -54,15 +61,15 @@ def compare(table: dict, summary: pd.DataFrame, horizons: list[int]) -> tuple[pd
             continue
         paper_row = dict(zip(paper_cols, values))
         agree = [c for c in shared if (paper_piers[c] < paper_row[c])
-                 == (_ours(summary, "Piers", c) < _ours(summary, label, c))]
+                 == (_error(summary, "Piers", c) < _error(summary, label, c))]
         paper_wins = sum(paper_piers[c] < paper_row[c] for c in shared)
-        ours_wins = sum(_ours(summary, "Piers", c) < _ours(summary, label, c) for c in shared)
+        ours_wins = sum(_error(summary, "Piers", c) < _error(summary, label, c) for c in shared)
         orderings.append(f"- Piers vs {label}: Piers is the more accurate at {paper_wins} of {len(shared)} horizons "
                          f"in the paper, at {ours_wins} here (a diverged rollout counts as less accurate); "
                          f"the two agree at {len(agree)} of {len(shared)}.")
     for label in table["rows"]:
         if label in summary.index:
-            beaten = sum(_ours(summary, label, c) < _ours(summary, REFERENCE, c) for c in shared)
+            beaten = sum(_error(summary, label, c) < _error(summary, REFERENCE, c) for c in shared)
             orderings.append(f"- {label} beats zero acceleration here at {beaten} of {len(shared)} horizons.")
     return cells, orderings
 
