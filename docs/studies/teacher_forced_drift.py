@@ -25,7 +25,7 @@ from omegaconf import OmegaConf
 from src.data.datamodule import TrajectoryDataModule
 from src.data.trajectories import FIRST_START
 from src.harness.run_folder import load_trained
-from src.metrics import zero_acceleration_rollout
+from src.metrics import zero_acceleration_one_step, zero_acceleration_rollout
 from src.models.rollout import one_step, rollout
 
 PARTS = 10
@@ -48,7 +48,7 @@ def main() -> None:
     d = data.displacement
     truth = d[:, 3:]
     model = ((one_step(module, data)[0] - truth) ** 2).mean((0, 2, 3)).sqrt()
-    zero = ((2 * d[:, 2:-1] - d[:, 1:-2] - truth) ** 2).mean((0, 2, 3)).sqrt()
+    zero = ((zero_acceleration_one_step(d) - truth) ** 2).mean((0, 2, 3)).sqrt()
     size = len(model) // PARTS
     edges = args.edges or [3 + k * size for k in range(PARTS + 1)]  # trajectory steps; model[0] is step 3
     print(f"{checkpoint.name}: teacher-forced one-step RMSE / zero acceleration's, by part of the trajectory")
