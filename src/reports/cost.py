@@ -68,9 +68,8 @@ def front_lines(rows: list[dict[str, Any]], horizons: list[int]) -> list[str]:
             better = [s["method"].removeprefix("Solver: ") for s in solvers
                       if s["rollout_rmse"].get(str(h)) is not None and s["seconds_per_step"] <= cost
                       and (error is None or s["rollout_rmse"][str(h)] <= error)]
-            where = "on the front" if error is not None else "diverged"
-            where = f"dominated by {', '.join(better)}" if better else where
-            verdicts.append(f"{h}: {where}")
+            unbeaten = "on the front" if error is not None else "diverged"
+            verdicts.append(f"{h}: " + (f"dominated by {', '.join(better)}" if better else unbeaten))
         lines.append(f"- {model} ({cost:.3g} s per trajectory-step): " + "; ".join(verdicts))
     return lines
 
