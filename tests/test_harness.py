@@ -372,6 +372,12 @@ def test_a_table_rerun_with_another_config_replaces_the_old_configs_runs(finishe
     assert summarise(df[df["paper"]]).loc["Piers", ("seeds", "n")] == 1
     assert [(r["dir"].parent.name, r["one_step_rmse"]) for r in table_runs(tmp_path, "elastic_beam", "tiny")] == [
         ("piers-none-new", 3.0)]
+    study = tmp_path / "runs" / "sweeps" / "s" / "elastic_beam" / "tiny" / "piers-none-std" / "seed0"
+    study.mkdir(parents=True)  # a study's run of the same model, older: neither replaced nor replacing
+    (study / "metrics.json").write_text(json.dumps(metrics | {"date": "2025-01-01T00:00:00+00:00", "seed": 0,
+                                                              "sweep": {"name": "s", "study": True}}))
+    df, _ = collect(tmp_path / "runs")
+    assert df.loc[df["run_dir"] == str(study), "superseded_by"].isna().all()
 
 
 def test_a_folder_holding_another_configs_run_is_refused(tmp_path, data_dir):

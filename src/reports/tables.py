@@ -48,15 +48,14 @@ def superseded(runs: list[dict[str, Any]]) -> dict[Path, Path]:
     whose latest run is the newest. A table rerun after a default changed writes the new
     config's folder (another hash) beside the old one, whose runs must not be averaged
     with the new ones."""
+    tables = [r for r in runs if not r.get("overrides") and not (r.get("sweep") or {}).get("study")]
+    folders = {Path(r["dir"]).parent: (r["scene"], r["scale"], r["label"]) for r in tables}
     newest: dict[tuple[str, str, str], tuple[str, Path]] = {}
-    for r in runs:
-        if r.get("overrides") or (r.get("sweep") or {}).get("study"):
-            continue
-        key, folder = (r["scene"], r["scale"], r["label"]), Path(r["dir"]).parent
+    for r in tables:
+        key = folders[Path(r["dir"]).parent]
         if key not in newest or r["date"] > newest[key][0]:
-            newest[key] = (r["date"], folder)
-    folders = {Path(r["dir"]).parent: (r["scene"], r["scale"], r["label"]) for r in runs}
-    return {f: newest[k][1] for f, k in folders.items() if k in newest and newest[k][1] != f}
+            newest[key] = (r["date"], Path(r["dir"]).parent)
+    return {folder: newest[key][1] for folder, key in folders.items() if newest[key][1] != folder}
 
 
 def run_folders(runs: Path) -> list[Path]:
