@@ -11,7 +11,8 @@ data:
     test: {trajectories: 4}
 train:
   max_steps: 600                # a few minutes per model on 2 cores (the paper: 800k)
-  stride: 10
+  stride: 1                     # a window at every step: at 10 Baseline I (1-step windows) trained on a tenth of
+                                # the steps (100-step 0.87 -> 0.68 x, rollouts finite; docs/learning_study.md)
   val_every: ${training_steps:30}   # x the model's budget: 20 validations a run, readable learning curves, a finer choice of the best checkpoint
   log_every: 10            # training losses logged every this many steps
   val_horizon: 350             # the test's: checkpoints whose long rollouts diverge are not chosen
