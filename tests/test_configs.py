@@ -7,12 +7,15 @@ import subprocess
 import sys
 
 import pytest
+import torch
 from omegaconf import OmegaConf
 
 import src.run
 from src.common.errors import ConfigError
 from src.common.provenance import ROOT
 from src.common.schema import check
+from src.data.datamodule import WindowDataset
+from src.data.trajectories import FIRST_START, Trajectories
 from src.harness.build import check_combination, check_values
 from src.scenes import scene_module
 from tests.conftest import compose_config, invoke
@@ -208,3 +211,30 @@ def test_make_run_regenerates_the_committed_table_with_its_seeds():
     assert made.replace("$(PY)", "python").replace(" launcher=joblib", "") + " scale=default" == command
     seeds = compose_config("run", ["sweeps=seeds", "experiment=table2"], return_hydra_config=True).hydra.sweeper.params
     assert seeds.seed == "0,1,2" and "| Piers" in committed and "seeds" in committed
+
+
+NOT_COVERED = {  # scenes whose default windows still skip steps (docs/learning_study.md, the plate's stride)
+    "elastic_beam": "stride 25: Baseline I's one-step windows predict 1 step in 25, Piers' 20-step 20 in 25",
+    "elastoplastic_beam": "stride 25: Baseline I predicts 1 step in 25; Piers' 50-step windows miss the last steps",
+    "cloth": "stride 10: Baseline I predicts 1 step in 10; Piers' 20-step windows miss a trajectory's last steps",
+    "flag_simple": "stride 10: Baseline I predicts 1 step in 10; Piers' 20-step windows miss a trajectory's last steps",
+}
+
+
+@pytest.mark.parametrize("model", ["piers", "baseline1"])
+@pytest.mark.parametrize(
+    "scene",
+    [pytest.param(s, marks=pytest.mark.xfail(strict=True, reason=NOT_COVERED[s])) if s in NOT_COVERED else s
+     for s in SCENES],
+)
+def test_the_default_training_windows_predict_every_step_of_a_trajectory(scene, model):
+    """A training step left out of every window is data the model never trains on: at
+    the plate's former stride of 10, Baseline I's one-step windows saw a tenth of the
+    steps (100-step error 0.87 -> 0.68 x zero acceleration at every step, seed 1)."""
+    cfg = compose_config("run", [f"data={scene}", f"model={model}", "paths.output_dir=/x"])
+    steps = int(cfg.data.steps or 400)  # FLAGSIMPLE's (null) are its files': 401 frames
+    windows = WindowDataset(Trajectories(torch.zeros(1, steps, 1, 1), None, None), int(cfg.model.window),
+                            int(cfg.train.stride))
+    predicted = {s + k for _, s in windows.index for k in range(windows.window)}
+    missed = set(range(FIRST_START, steps - 1)) - predicted
+    assert not missed, f"{len(missed)} of {steps - 1 - FIRST_START} steps never predicted"
