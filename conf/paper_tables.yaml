@@ -35,8 +35,10 @@ table5:                 # plate
     Baseline I: [2.60, 46.08, 910.12, 4126.14, 12702.18, 29054.85, 54674.76, 90579.85]
     Baseline II: [5.25, 60.69, 248.54, 497.24, 2496.35, 8057.84, 18338.23, 33973.60]
   differences: >-
-    the paper: 800,000 iterations with 20 message-passing steps; ours: 32 trajectories of 400
-    steps, 600 iterations and 5 message-passing steps, on our own plate (src/physics/plate.py).
+    the paper: 800,000 iterations with 20 message-passing steps and Piers' six hidden channels;
+    ours: 32 trajectories of 400 steps with loads over three decades, 600 iterations on windows
+    at every step, 3 message-passing steps, 32 hidden channels and inputs scaled by each
+    graph's amplitude, on our own plate (src/physics/shell.py, docs/learning_study.md).
 table6:                 # cloth (the paper's FLAGSIMPLE; ours is our generated flag)
   unit: 1.0e-3
   horizons: [50, 100, 150, 200, 250, 300, 350, 400]
