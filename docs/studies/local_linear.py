@@ -7,10 +7,11 @@ network's shared ones) from the displacements d(n), d(n-1), d(n-2) of the nodes 
 training file, scored on the test file as RMSE against zero acceleration's (whose error is
 that correction). A bound on what a model of that reach can do linearly, not a model.
 ``--loads`` adds the same nodes' loads at n, or at n and n + 1 (the solver ramps the load
-from F(n) to F(n + 1) over the step, so d(n + 1) depends on both):
+from F(n) to F(n + 1) over the step, so d(n + 1) depends on both). The files' names carry
+their config's hash (a stress case's test file sits beside the default's):
 
-    python docs/studies/local_linear.py data/plate/train-*.h5 data/plate/test-*.h5 --hops 1,2,5
-    python docs/studies/local_linear.py data/plate/train-*.h5 data/plate/test-*.h5 --hops 1 --loads next
+    python docs/studies/local_linear.py data/plate/train-<hash>.h5 data/plate/test-<hash>.h5 --hops 1,2,5
+    python docs/studies/local_linear.py data/plate/train-<hash>.h5 data/plate/test-<hash>.h5 --hops 1 --loads next
 """
 
 from __future__ import annotations
