@@ -213,7 +213,9 @@ def test_make_run_regenerates_the_committed_table_with_its_seeds():
     assert seeds.seed == "0,1,2" and "| Piers" in committed and "seeds" in committed
 
 
-NOT_COVERED = {  # scenes whose default windows still skip steps (docs/learning_study.md, the plate's stride)
+# Scenes whose default windows still skip steps: on the elastic beam and the cloth covering
+# every step did not help in the seed tried (docs/learning_study.md, the plate's Table 5).
+NOT_COVERED = {
     "elastic_beam": "stride 25: Baseline I's one-step windows predict 1 step in 25, Piers' 20-step 20 in 25",
     "elastoplastic_beam": "stride 25: Baseline I predicts 1 step in 25; Piers' 50-step windows miss the last steps",
     "cloth": "stride 10: Baseline I predicts 1 step in 10; Piers' 20-step windows miss a trajectory's last steps",
