@@ -232,9 +232,9 @@ NOT_COVERED = {
 def test_the_default_training_windows_predict_every_step_of_a_trajectory(scene, model):
     """A training step left out of every window is data the model never trains on: at
     the plate's former stride of 10, Baseline I's one-step windows saw a tenth of the
-    steps (100-step error 0.87 -> 0.68 x zero acceleration at every step, seed 1)."""
+    steps (seed 1: 100-step error 0.87 -> 0.68 x zero acceleration with a window at every step)."""
     cfg = compose_config("run", [f"data={scene}", f"model={model}", "paths.output_dir=/x"])
-    steps = int(cfg.data.steps or 400)  # FLAGSIMPLE's (null) are its files': 401 frames
+    steps = int(cfg.data.steps or 400)  # FLAGSIMPLE's is null (its files' length): any length shows a gap
     windows = WindowDataset(Trajectories(torch.zeros(1, steps, 1, 1), None, None), int(cfg.model.window),
                             int(cfg.train.stride))
     predicted = {s + k for _, s in windows.index for k in range(windows.window)}
