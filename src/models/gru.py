@@ -18,6 +18,7 @@ import torch
 from torch import nn
 
 from src.models import fused_gru
+from src.models.dense import linear
 from src.models.incidence import EdgeIndex
 
 
@@ -34,7 +35,7 @@ class EdgeGRU(nn.GRU):
         kernel = self._kernel(x, h0)
         if kernel is None and x.shape[1] != 1:
             return super().forward(x, h0)
-        gates = torch.addmm(self.bias_ih_l0, x.flatten(0, 1), self.weight_ih_l0.t()).unflatten(0, x.shape[:2])
+        gates = linear(x.flatten(0, 1), self.weight_ih_l0, self.bias_ih_l0).unflatten(0, x.shape[:2])
         out = self._fused(kernel, gates, h0[0]) if kernel is not None else self.torch_cell(gates[:, 0], h0[0])[:, None]
         return out, out[:, -1][None]
 
@@ -71,7 +72,7 @@ class EdgeGRU(nn.GRU):
     def torch_cell(self, input_gates: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
         """``cell`` as torch operations: on any device and dtype, and the fused kernel's reference."""
         size = self.hidden_size
-        gh = (h @ self.weight_hh_l0.t()).add_(self.bias_hh_l0)
+        gh = linear(h, self.weight_hh_l0, self.bias_hh_l0)
         reset_update = torch.sigmoid(input_gates[..., : 2 * size] + gh[..., : 2 * size])
         pre = torch.addcmul(input_gates[..., 2 * size :], reset_update[..., :size], gh[..., 2 * size :])
         candidate = torch.sigmoid(pre.mul_(2)).mul(2).sub_(1)  # tanh, at a third of torch.tanh's CPU time

@@ -15,6 +15,7 @@ from collections.abc import Iterable
 import torch
 from torch import nn
 
+from src.models.dense import Linear
 from src.models.graph_inputs import StepInputs, flatten_time
 
 
@@ -24,7 +25,7 @@ class LinearOracle(nn.Module):
 
     def __init__(self, node_in: int, force_in: int, edge_in: int, global_in: int, out: int, ridge: float) -> None:
         super().__init__()
-        self.linear = nn.Linear(node_in + force_in + global_in + edge_in, out)
+        self.linear = Linear(node_in + force_in + global_in + edge_in, out)
         self.ridge = float(ridge)
 
     def features(self, x: StepInputs) -> torch.Tensor:

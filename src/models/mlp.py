@@ -7,6 +7,8 @@ from itertools import islice
 import torch
 from torch import nn
 
+from src.models.dense import Linear
+
 
 class MLP(nn.Sequential):
     """Applied to the rows of its input flattened to 2-D, so that every linear layer's
@@ -33,8 +35,8 @@ def mlp(inputs: int, width: int, layers: int, outputs: int, layer_norm: bool = F
     sizes = [inputs] + [width] * layers
     modules: list[nn.Module] = []
     for a, b in zip(sizes[:-1], sizes[1:]):
-        modules += [nn.Linear(a, b), nn.ReLU(inplace=True)]
-    modules.append(nn.Linear(sizes[-1], outputs))
+        modules += [Linear(a, b), nn.ReLU(inplace=True)]
+    modules.append(Linear(sizes[-1], outputs))
     if layer_norm:
         modules.append(nn.LayerNorm(outputs))
     return MLP(*modules)

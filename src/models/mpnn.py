@@ -12,6 +12,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from src.models.dense import linear
 from src.models.graph_inputs import StepInputs, flatten_time
 from src.models.incidence import EdgeIndex, split_by_ends
 from src.models.mlp import MLP, mlp
@@ -68,8 +69,8 @@ class EncodeProcessDecode(nn.Module):
         without the (E, 3 latent) copy and with a third of the first layer's edge FLOPs."""
         first = block[0]
         edge_w, ends_w = split_by_ends(first.weight, v.shape[-1])
-        ends = torch.matmul(v, ends_w.t()).unflatten(-1, (2, -1))  # (B, N, 2, width)
-        rows = torch.addmm(first.bias, e.flatten(0, -2), edge_w.t())
+        ends = linear(v, ends_w).unflatten(-1, (2, -1))  # (B, N, 2, width)
+        rows = linear(e.flatten(0, -2), edge_w, first.bias)
         rows += edges.from_ends(ends).flatten(0, -2)
         return block.after_first(rows).unflatten(0, e.shape[:-1])
 

@@ -25,6 +25,7 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
+from src.models.dense import Linear, linear
 from src.models.graph_inputs import StepInputs, select_step
 from src.models.gru import EdgeGRU, receiver_sums
 from src.models.incidence import split_by_ends
@@ -50,7 +51,7 @@ class Piers(nn.Module):
         super().__init__()
         # The node update outputs node_size channels that replace the node state; when
         # the raw node input has another size a linear map brings it to node_size.
-        self.encode = nn.Identity() if node_in == node_size else nn.Linear(node_in, node_size)
+        self.encode = nn.Identity() if node_in == node_size else Linear(node_in, node_size)
         self.gru = EdgeGRU(edge_in + 2 * node_size, hidden_size, fused_gru)
         self.frame = list(frame)
         messages = hidden_size * (1 + len(self.frame))
@@ -99,10 +100,11 @@ class Piers(nn.Module):
         the nodes (N rows, not E) and moved to the edges by one gather: the same gates as
         the concatenated input's."""
         edge_w, ends_w = split_by_ends(self.gru.weight_ih_l0, self.node_size)
-        # The ends' map as (node_size, 2 x 3 hidden) rows: the backward product of the node
-        # states' gradient then reads it column-major, which at a few node channels MKL runs
-        # 3-4 x faster than row-major (a Piers training iteration on the beam 4-9 % faster)
-        return torch.matmul(edge, edge_w.t()).add_(self.gru.bias_ih_l0), ends_w.t().contiguous()
+        # The ends' map as (node_size, 2 x 3 hidden) rows, handed to ``linear`` as its
+        # transpose (a view): the backward product of the node states' gradient then reads it
+        # column-major, which at a few node channels MKL runs 3-4 x faster than row-major (a
+        # Piers training iteration on the beam 4-9 % faster)
+        return linear(edge, edge_w, self.gru.bias_ih_l0), ends_w.t().contiguous()
 
     def _message_passing(
         self, x: StepInputs, z: torch.Tensor, edge_gates: torch.Tensor, ends_map: torch.Tensor, hidden: torch.Tensor
@@ -110,7 +112,7 @@ class Piers(nn.Module):
         """Eq. 9-10 ``message_passing`` times within one time step: node states, hidden."""
         frame = self._frame(x)
         for _ in range(self.message_passing):
-            ends = torch.matmul(z, ends_map).unflatten(-1, (2, -1))  # (B, N, 2, 3 hidden)
+            ends = linear(z, ends_map.t()).unflatten(-1, (2, -1))  # (B, N, 2, 3 hidden)
             hidden, summed = self.gru.edge_step(edge_gates, ends, hidden, x.edges, frame)
             z = self._node_update(x, z, summed)
         return z, hidden

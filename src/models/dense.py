@@ -1,0 +1,80 @@
+"""The networks' linear maps, with their products on the CPU by oneDNN where it is the faster library.
+
+torch multiplies float32 matrices on the CPU with MKL, which picks its fastest code for
+Intel processors only: on an AMD EPYC with AVX-512 (Zen 5) it runs its AVX2 code, at
+half the rate of oneDNN (torch's other CPU library, ``torch.ops.mkldnn._linear_pointwise``),
+which picks its code by instruction set. At the networks' shapes there, oneDNN was
+1.4-2.1 x faster forward and 1.3-2.9 x for the input's gradient (924-18,480 rows of
+13-128 channels), and slower for the weight's gradient, a sum over all rows (0.5-0.9 x),
+which therefore stays with MKL. Below ``MIN_PRODUCTS`` multiply-adds per call its fixed
+cost (~20 us) outweighs the gain (measured crossover 1.5-2.7 M). The two libraries'
+results differ by float rounding only (the sums run in another order);
+``tests/test_dense.py`` checks values and gradients against ``torch.nn.functional.linear``.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+MIN_PRODUCTS = 2**21  # multiply-adds of one product below which MKL's lower fixed cost wins
+
+
+def _by_onednn(rows: torch.Tensor, weight: torch.Tensor) -> bool:
+    """Whether ``rows (R, in) @ weight (out, in)^T`` goes to oneDNN: float32 on the CPU, large enough."""
+    return (
+        rows.device.type == "cpu"
+        and rows.dtype == weight.dtype == torch.float32
+        and rows.shape[0] * weight.shape[0] * weight.shape[1] >= MIN_PRODUCTS
+        and torch.backends.mkldnn.is_available()
+    )
+
+
+def _onednn(rows: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None) -> torch.Tensor:
+    # oneDNN reads a matrix or its transpose in place; other strides (a slice of a wider
+    # weight's columns) cost it a new plan at every call, ~1,000 x the product's time
+    weight = weight if weight.is_contiguous() or weight.t().is_contiguous() else weight.contiguous()
+    return torch.ops.mkldnn._linear_pointwise(rows.contiguous(), weight, bias, "none", [], "")
+
+
+def _product(rows: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None) -> torch.Tensor:
+    """``rows @ weight^T + bias`` by the faster library, no autograd."""
+    return _onednn(rows, weight, bias) if _by_onednn(rows, weight) else torch.nn.functional.linear(rows, weight, bias)
+
+
+class _Linear(torch.autograd.Function):
+    @staticmethod
+    def forward(ctx, rows, weight, bias):
+        ctx.save_for_backward(rows, weight)
+        ctx.has_bias = bias is not None
+        return _product(rows, weight, bias)
+
+    @staticmethod
+    @torch.autograd.function.once_differentiable
+    def backward(ctx, grad):
+        rows, weight = ctx.saved_tensors
+        need_rows, need_weight, need_bias = ctx.needs_input_grad
+        d_rows = _product(grad, weight.t(), None) if need_rows else None
+        d_weight = grad.t() @ rows if need_weight else None
+        d_bias = grad.sum(0) if ctx.has_bias and need_bias else None
+        return d_rows, d_weight, d_bias
+
+
+def linear(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None = None) -> torch.Tensor:
+    """``x (..., in) @ weight (out, in)^T + bias (out)``, as ``torch.nn.functional.linear``."""
+    rows = x.reshape(-1, x.shape[-1])
+    if not _by_onednn(rows, weight):
+        return torch.nn.functional.linear(x, weight, bias)
+    tensors = (rows, weight) + (() if bias is None else (bias,))
+    if torch.is_grad_enabled() and any(t.requires_grad for t in tensors):
+        out = _Linear.apply(rows, weight, bias)
+    else:
+        out = _product(rows, weight, bias)
+    return out.unflatten(0, x.shape[:-1])
+
+
+class Linear(nn.Linear):
+    """``nn.Linear`` (same parameters, initialisation and checkpoints) by ``linear``."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return linear(x, self.weight, self.bias)
