@@ -191,10 +191,12 @@ def best_seconds(*runs, repeats: int = 3) -> list[float]:
 def interleaved_seconds(runs: dict[str, Any], rounds: int, number: int) -> dict[str, list[float]]:
     """Seconds per call of each of ``runs`` (``torch.utils.benchmark.Timer``, ``number``
     calls a measurement), the runs taking turns in each of ``rounds`` rounds, so that a
-    shared machine's slow spells fall on all of them alike."""
+    shared machine's slow spells fall on all of them alike. On the caller's threads: the
+    Timer's own default is one."""
     from torch.utils.benchmark import Timer
 
-    timers = {name: Timer(stmt="run()", globals={"run": run}) for name, run in runs.items()}
+    threads = torch.get_num_threads()
+    timers = {name: Timer(stmt="run()", globals={"run": run}, num_threads=threads) for name, run in runs.items()}
     for run in runs.values():  # warm-up: kernels built, caches filled
         run()
     seconds: dict[str, list[float]] = {name: [] for name in runs}

@@ -9,6 +9,7 @@ import sys
 
 import pandas as pd
 import pytest
+import torch
 
 import src.bench
 from src.common.provenance import ROOT, allocator
@@ -242,3 +243,17 @@ def test_the_summary_shows_the_time_each_model_took_to_reach_each_quality(tmp_pa
     row = next(line for line in summary.splitlines() if line.startswith("| elastic_beam"))
     cells = dict(zip([c.strip() for c in header.split("|")], [c.strip() for c in row.split("|")]))
     assert (cells["seconds_to_0.5"], cells["seconds_to_0.2"], cells["steps_to_0.5"]) == ("41.5", "not reached", "150")
+
+
+def test_timed_runs_use_the_threads_the_rows_report():
+    """torch's benchmark Timer runs its statement on one thread unless told otherwise:
+    every timing was a one-thread figure in rows saying two, until it was told."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        seen: list[int] = []
+        src.bench.interleaved_seconds({"a": lambda: seen.append(torch.get_num_threads())}, rounds=2, number=1)
+        assert len(seen) >= 3 and set(seen) == {2}  # the warm-up and both rounds
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)
