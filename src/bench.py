@@ -40,6 +40,7 @@ from src.data.store import ensure_split
 from src.data.trajectories import FIRST_START
 from src.harness.cli import positive_int, user_errors
 from src.harness.config import CONFIG_ERRORS, compose, one_line
+from src.models import dense
 from src.reports.bench import read_bench_csv, write_bench_summary
 
 
@@ -100,10 +101,12 @@ PEAK_SIZE = {"cpu": 2048, "cuda": 8192}  # square products that reach each kind 
 
 def matmul_rate(device: torch.device, repeats: int = 10) -> float:
     """Best fp32 matrix-multiply rate in FLOP/s: the practical peak of the device (a
-    GPU's true fp32 rate: TF32 is off, torch's default, and so are the models' products)."""
+    GPU's true fp32 rate: TF32 is off, torch's default, and so are the models' products),
+    the faster of torch's product and the networks' (``dense.linear``: oneDNN on the CPU,
+    twice MKL's rate on an AMD EPYC)."""
     size = PEAK_SIZE[device.type]
     a, b = torch.randn(size, size, device=device), torch.randn(size, size, device=device)
-    [best] = best_seconds(lambda: a @ b, repeats=repeats)
+    best = min(best_seconds(lambda: a @ b, lambda: dense.linear(a, b), repeats=repeats))
     return 2 * size**3 / best
 
 
@@ -114,20 +117,23 @@ class MatmulFlops(FlopCounterMode):
     sparse operand (the graphs' gathers and sums) are data movement, not layer
     arithmetic, and count nothing (the library would count them as dense)."""
 
-    PRODUCTS = (torch.ops.aten.mm, torch.ops.aten.addmm, torch.ops.aten.bmm, torch.ops.aten.baddbmm)
+    PRODUCTS = {
+        **{op: flop_registry[op] for op in (torch.ops.aten.mm, torch.ops.aten.addmm, torch.ops.aten.bmm,
+                                            torch.ops.aten.baddbmm)},
+        torch.ops.mkldnn._linear_pointwise: lambda rows, weight, *_, **__: 2 * rows.numel() * weight.shape[0],
+    }
 
     def __init__(self) -> None:
         self.signatures: Counter = Counter()
         super().__init__(display=False, custom_mapping={op: self._dense_only(op) for op in self.PRODUCTS})
 
     def _dense_only(self, op):
-        formula = flop_registry[op]
+        formula = self.PRODUCTS[op]
 
         def count(*args, out_val=None, **kwargs) -> int:
-            operands = [t for t in args if isinstance(t, torch.Tensor)]
-            if any(t.layout != torch.strided for t in operands):
+            if any(isinstance(t, torch.Tensor) and t.layout != torch.strided for t in args):
                 return 0
-            self.signatures[op, tuple((t.shape, t.stride(), t.dtype) for t in operands)] += 1
+            self.signatures[op, tuple(map(_signature, args))] += 1
             return formula(*args, out_val=out_val, **kwargs)
 
         count._get_raw = True  # FlopCounterMode passes the tensors, not only their shapes
@@ -142,8 +148,7 @@ class MatmulFlops(FlopCounterMode):
         shapes and strides reused across calls (warm in cache): what the iteration would
         take if everything but its products were free, an upper bound on its rate."""
         calls = [
-            (func, [_strided_randn(*operand, device) for operand in operands], count)
-            for (func, operands), count in self.signatures.items()
+            (func, [_operand(arg, device) for arg in args], count) for (func, args), count in self.signatures.items()
         ]
 
         def replay() -> None:
@@ -152,6 +157,25 @@ class MatmulFlops(FlopCounterMode):
                     func(*operands)
 
         return best_seconds(replay, repeats=repeats)[0]
+
+
+class _Operand(tuple):
+    """A product's tensor argument as its (shape, stride, dtype)."""
+
+
+def _signature(arg: Any) -> Any:
+    """A product's argument as a hashable key: a tensor's layout, a list as a tuple
+    (oneDNN's arguments include an empty list), anything else as it is."""
+    if isinstance(arg, torch.Tensor):
+        return _Operand((arg.shape, arg.stride(), arg.dtype))
+    return tuple(arg) if isinstance(arg, list) else arg
+
+
+def _operand(arg: Any, device: torch.device) -> Any:
+    """A stand-in for a recorded argument: random values of a tensor's layout."""
+    if isinstance(arg, _Operand):
+        return _strided_randn(*arg, device)
+    return list(arg) if isinstance(arg, tuple) else arg
 
 
 def _strided_randn(shape: torch.Size, stride: tuple[int, ...], dtype: torch.dtype, device: torch.device):

@@ -107,6 +107,17 @@ def test_flops_are_counted_from_dense_products_only():
     with MatmulFlops() as flops:
         layer(x).sum().backward()
     assert flops.total == 3 * 2 * 10 * 8 * 16  # forward, input and weight gradients
+    # the networks' layers, whose large products go to oneDNN (src/models/dense.py)
+    from src.models.dense import MIN_PRODUCTS, Linear
+
+    rows = MIN_PRODUCTS // (8 * 16) + 1
+    x = torch.randn(rows, 8, requires_grad=True)
+    with MatmulFlops() as flops:
+        Linear(8, 16)(x).sum().backward()
+    assert flops.total == 3 * 2 * rows * 8 * 16
+    assert any(op == torch.ops.mkldnn._linear_pointwise for op, _ in flops.signatures) or not \
+        torch.backends.mkldnn.is_available()
+    flops.products_alone_seconds(torch.device("cpu"), repeats=1)  # replays oneDNN's calls with their arguments
     edges = EdgeIndex(torch.tensor([0, 1, 2]), torch.tensor([1, 2, 0]), 3)
     with MatmulFlops() as flops:
         edges.aggregate(torch.randn(4, 3, 5, requires_grad=True)).sum().backward()
