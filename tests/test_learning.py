@@ -192,6 +192,51 @@ def test_amplitude_scaling_makes_the_prediction_scale_with_the_motion_and_the_lo
     assert not torch.allclose(predicted(plain, 1e-3)[0], 1e-3 * predicted(plain, 1.0)[0], rtol=1e-2)
 
 
+@pytest.mark.parametrize("scene", ["plate", "cloth"])
+def test_the_mesh_edge_features_are_the_ends_differences_they_name(data_dir, scene):
+    """world_edge: x_j - x_i and its length at n (prev_world_edge at n-1), edge_displacement
+    d_j - d_i at n, edge_velocity its rate over the last step: from the nodes, plainly."""
+    from src.kinematics import velocity
+
+    dm, _, _ = tiny_module(data_dir, scene, "piers")
+    g = dm.graph
+    history = dm.trajectories("test").displacement[:2, 3:6]  # (2, 3, N, 3)
+    got = g.edge_features(history)
+    pos = g.reference + history
+    ends = lambda x: x[..., g.receivers, :] - x[..., g.senders, :]  # noqa: E731
+    with_norm = lambda v: torch.cat([v, v.norm(dim=-1, keepdim=True)], -1)  # noqa: E731
+    expected = {
+        "world_edge": with_norm(ends(pos[:, 2])),
+        "prev_world_edge": with_norm(ends(pos[:, 1])),
+        "edge_displacement": ends(history[:, 2]),
+        "edge_velocity": velocity(ends(history[:, 1]), ends(history[:, 2]), g.dt),
+    }
+    assert history.dtype == torch.float64 and ends(history[:, 2]).abs().max() > 0
+    for name, value in expected.items():
+        torch.testing.assert_close(got[name], value, rtol=1e-12, atol=1e-15, msg=name)
+
+
+def test_the_amplitude_is_the_rms_of_the_scaled_rates_and_loads_in_training_stds(data_dir):
+    """Per graph and step: the root mean square, over the nodes and the node and force
+    columns ``model.amplitude.features`` names, of those inputs in training standard
+    deviations (computed here the plain way, by the masks), floored."""
+    dm, module, _ = tiny_module(data_dir, "plate", "piers", *AMPLITUDE[:3], "model.amplitude.floor=1e-3")
+    test = dm.trajectories("test")
+    history = torch.stack([test.displacement[:, n - 2 : n + 1] for n in (4, 9)], 1)  # (R, 2 steps, 3, N, D)
+    loads = torch.stack([test.external_force[:, n] for n in (4, 9)], 1)
+    _, amplitude = module.step_inputs(history, loads)
+    g = module.graph
+    named = g.node_features(history, loads)
+    columns = []
+    for group in ("node", "force"):
+        raw = torch.cat([named[n] for n in module.features[group]], -1)
+        mask = getattr(module, f"scaled_{group}")
+        columns.append(raw[..., mask] / module.norm[group].std[mask])
+    expected = torch.cat(columns, -1).square().mean((-2, -1), keepdim=True).sqrt().clamp_min(1e-3)
+    assert amplitude.shape == (history.shape[0], 2, 1, 1) and (expected > 1e-3).any()
+    torch.testing.assert_close(amplitude, expected, rtol=1e-12, atol=0.0)
+
+
 @pytest.mark.parametrize("relative", [False, True])
 def test_relative_training_noise_grows_with_the_windows_motion(data_dir, relative):
     """``model.noise.relative``: a window whose motion is scaled by alpha about its current

@@ -7,6 +7,7 @@ the cloth and FLAGSIMPLE alike.
 """
 from __future__ import annotations
 
+import functools
 from collections.abc import Collection
 
 import numpy as np
@@ -69,15 +70,18 @@ class MeshGraph(FixedGraph):
 
     def edge_features(self, history: torch.Tensor, names: Collection[str] | None = None) -> dict[str, torch.Tensor]:
         lead = history.shape[:-3]
+        # d_j - d_i at n-1 and n, gathered once for every feature that reads it: with a
+        # gather per feature the plate's inputs took 0.66 ms of a 4-5 ms rollout step (0.36 now)
+        moved = functools.cache(lambda: self._relative(history[..., 1:, :, :]).unbind(-3))
+        rest = functools.cache(lambda: self._relative(self.reference.to(history.dtype)))
         return self.selected(names, {
             "mesh_edge": lambda: self.mesh_edge.to(history.dtype).expand(*lead, *self.mesh_edge.shape),
-            "world_edge": lambda: self._world(history[..., 2, :, :]),
-            "prev_world_edge": lambda: self._world(history[..., 1, :, :]),
+            "world_edge": lambda: self._with_norm(rest() + moved()[1]),
+            "prev_world_edge": lambda: self._with_norm(rest() + moved()[0]),
             # An edge's deformation on its own scale: in world_edge it is a part in 1e3-1e5
             # of the rest vector, below what standardisation and float32 leave readable.
-            "edge_displacement": lambda: self._relative(history[..., 2, :, :]),
-            "edge_velocity": lambda: velocity(self._relative(history[..., 1, :, :]),
-                                              self._relative(history[..., 2, :, :]), self.dt),
+            "edge_displacement": lambda: moved()[1],
+            "edge_velocity": lambda: velocity(*moved(), self.dt),
         })
 
     def physical_hidden(self, internal_force: torch.Tensor | None, batch_shape: torch.Size | None = None):
@@ -85,11 +89,11 @@ class MeshGraph(FixedGraph):
         return self.mesh_edge.expand(*(batch_shape or ()), *self.mesh_edge.shape)
 
     def _relative(self, displacement: torch.Tensor) -> torch.Tensor:
-        return displacement.index_select(-2, self.receivers) - displacement.index_select(-2, self.senders)
-
-    def _world(self, displacement: torch.Tensor) -> torch.Tensor:
-        pos = self.reference.to(displacement.dtype) + displacement
-        return self._with_norm(pos.index_select(-2, self.receivers) - pos.index_select(-2, self.senders))
+        """``d_j - d_i`` per edge, ``(..., E, D)``, the leading axes gathered as one (on a
+        4-D history torch's index_select took 3 x as long as on the same values in 3-D)."""
+        flat = displacement.reshape(-1, *displacement.shape[-2:])
+        moved = flat.index_select(1, self.receivers) - flat.index_select(1, self.senders)
+        return moved.reshape(*displacement.shape[:-2], *moved.shape[-2:])
 
     @staticmethod
     def _with_norm(vec: torch.Tensor) -> torch.Tensor:

@@ -143,9 +143,11 @@ class SimulatorModule(L.LightningModule):
             raise ConfigError(f"model.amplitude.floor={amplitude.get('floor')} must be positive")
         self.amplitude_floor = float(amplitude["floor"]) if names else 0.0
         self.amplitude_power = float(amplitude.get("loss_power", 0.0)) if names else 0.0
+        self.amplitude_columns = 0  # of the node and force inputs, which measure the amplitude
         for group in ("node", "force", "edge"):
             mask = [n in names for n in self.features[group] for _ in range(tables[group][n])]
             self.register_buffer(f"scaled_{group}", torch.tensor(mask, dtype=torch.bool), persistent=False)
+            self.amplitude_columns += sum(mask) if group != "edge" else 0
 
     # --- data -> standardised inputs -------------------------------------------------
 
@@ -219,11 +221,15 @@ class SimulatorModule(L.LightningModule):
             # Reversible instance normalisation, per graph and step: the RMS of its rates and
             # loads in training standard deviations. Near-linear dynamics scale with it, so
             # the network sees every load level alike and the loss weighs every window alike.
+            # The mean square over the scaled columns as products with weights mask / std^2,
+            # and the scaling as one product: boolean indexing and where's cost 4 x the time.
             scaled = {group: getattr(self, f"scaled_{group}") for group in ("node", "force", "edge")}
-            rates = torch.cat([raw[k][..., scaled[k]] / self.norm[k].std[scaled[k]] for k in ("node", "force")], -1)
-            amplitude = rates.square().mean((-2, -1), keepdim=True).sqrt().clamp_min(self.amplitude_floor)
+            weights = {k: scaled[k] / self.norm[k].std.square() for k in ("node", "force")}
+            square = sum((raw[k].square() @ weights[k].to(raw[k].dtype)).sum(-1) for k in weights)
+            amplitude = (square / (raw["node"].shape[-2] * self.amplitude_columns)).sqrt()[..., None, None]
+            amplitude = amplitude.clamp_min(self.amplitude_floor)
             for group, mask in scaled.items():
-                raw[group] = torch.where(mask, raw[group] / amplitude, raw[group])
+                raw[group] = raw[group] * torch.where(mask, 1 / amplitude, 1.0)
         normed = {g: self.norm[g](x) if x.shape[-1] else x.float() for g, x in raw.items()}
         return StepInputs(normed["node"], normed["force"], normed["edge"], normed["globals"], self.edges), amplitude
 
