@@ -184,24 +184,16 @@ torch operations put it, in its own row only."""
 @pytest.mark.parametrize("frame", ["none", "data", "learned"])
 @pytest.mark.parametrize("hidden", [5, 6, 32])
 @pytest.mark.parametrize("outputs", ["both", "sums only"])
-@pytest.mark.parametrize("states_share", ["kernel", "onednn"])
-def test_the_fused_edge_step_equals_gather_step_and_sum(outputs, hidden, frame, states_share, monkeypatch):
+def test_the_fused_edge_step_equals_gather_step_and_sum(outputs, hidden, frame):
     """``edge_step`` by the kernel equals the gather of the end nodes' gate shares, the
     torch step and the sum at the receivers (``receiver_sums``, with frame columns the
     states' products too), in values and gradients, the frame's where it asks for one;
     with the new states unused (the last message-passing step of a window) their
     gradient is None. Four graphs of 3 blocks: units of 3 graphs, the last one partial;
-    32 channels: the gate products in chains of 8. The states' share of the gates by
-    the kernel's own products, or handed to it as one product by oneDNN (the plate's
-    sizes; here every product is made to go there)."""
-    from src.models import dense, fused_gru
+    32 channels: the gate products in chains of 8."""
     from src.models.gru import EdgeGRU
 
     _needs_kernel()
-    if states_share == "onednn":
-        monkeypatch.setattr(dense, "MIN_PRODUCTS", 0)
-        assert fused_gru._hidden_share(torch.randn(3, hidden), torch.randn(3 * hidden, hidden),
-                                       torch.randn(3 * hidden)) is not None
     g = torch.Generator().manual_seed(1)
     n, e, b = 9, 23, 4
     edges = EdgeIndex(torch.randint(0, n, (e,), generator=g), torch.randint(0, n, (e,), generator=g), n)

@@ -20,7 +20,7 @@ from torch import nn
 MIN_PRODUCTS = 2**21  # multiply-adds of one product below which MKL's lower fixed cost wins
 
 
-def by_onednn(rows: torch.Tensor, weight: torch.Tensor) -> bool:
+def _by_onednn(rows: torch.Tensor, weight: torch.Tensor) -> bool:
     """Whether ``rows (R, in) @ weight (out, in)^T`` goes to oneDNN: float32 on the CPU, large enough."""
     return (
         rows.device.type == "cpu"
@@ -39,7 +39,7 @@ def _onednn(rows: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None)
 
 def _product(rows: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None) -> torch.Tensor:
     """``rows @ weight^T + bias`` by the faster library, no autograd."""
-    return _onednn(rows, weight, bias) if by_onednn(rows, weight) else torch.nn.functional.linear(rows, weight, bias)
+    return _onednn(rows, weight, bias) if _by_onednn(rows, weight) else torch.nn.functional.linear(rows, weight, bias)
 
 
 class _Linear(torch.autograd.Function):
@@ -63,7 +63,7 @@ class _Linear(torch.autograd.Function):
 def linear(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None = None) -> torch.Tensor:
     """``x (..., in) @ weight (out, in)^T + bias (out)``, as ``torch.nn.functional.linear``."""
     rows = x.reshape(-1, x.shape[-1])
-    if not by_onednn(rows, weight):
+    if not _by_onednn(rows, weight):
         return torch.nn.functional.linear(x, weight, bias)
     tensors = (rows, weight) + (() if bias is None else (bias,))
     if torch.is_grad_enabled() and any(t.requires_grad for t in tensors):

@@ -114,9 +114,11 @@ static inline void store_block(const vf *block, int64_t r0, int count, int width
             dst[(r0 + l) * stride + k] = block[k][l];
 }
 
-/* The state's share of a block's gates, gh = w hb + b (3H lane vectors). */
-static inline void hidden_share(const vf *hb, const float *w, const float *b, vf *gh)
+/* One step of a block: the state hb (H lane vectors) from the input's gate share gib
+ * (3H), in place; what the backward pass needs goes to keep (SAVED vectors) unless NULL. */
+static inline void step_forward(const vf *gib, vf *hb, const float *w, const float *b, vf_unaligned *keep)
 {
+    vf gh[G];
     /* JB gate rows at a time, each its own chain over k: one chain alone waits on its
      * add's latency at every k (4 x slower at H = 32); the sums' order is unchanged. */
     for (int j0 = 0; j0 < G; j0 += JB) {
@@ -129,13 +131,6 @@ static inline void hidden_share(const vf *hb, const float *w, const float *b, vf
         for (int i = 0; i < JB; i++)
             gh[j0 + i] = acc[i];
     }
-}
-
-/* One step of a block: the state hb (H lane vectors) from the input's gate share gib
- * (3H) and the state's gh (hidden_share), in place; what the backward pass needs goes to
- * keep (SAVED vectors) unless NULL. */
-static inline void gates_forward(const vf *gib, const vf *gh, vf *hb, vf_unaligned *keep)
-{
     for (int k = 0; k < H; k++) {
         vf r = sigmoid(gib[k] + gh[k]);
         vf z = sigmoid(gib[H + k] + gh[H + k]);
@@ -148,13 +143,6 @@ static inline void gates_forward(const vf *gib, const vf *gh, vf *hb, vf_unalign
             keep[3 * H + k] = gh[2 * H + k];
         }
     }
-}
-
-static inline void step_forward(const vf *gib, vf *hb, const float *w, const float *b, vf_unaligned *keep)
-{
-    vf gh[G];
-    hidden_share(hb, w, b, gh);
-    gates_forward(gib, gh, hb, keep);
 }
 
 /* The weights' gradients, per lane: each step's products are queued and added QUEUED
@@ -337,18 +325,16 @@ void gru_backward(int64_t threads, int64_t rows, int64_t steps, const float *gra
  * states times each of its columns, channel k's products at H + k frames + f (Piers'
  * frame products, piers.py). One pass for what would be a gather, an add, the step and a
  * scatter (and a product and a second scatter). Each graph's edges start a block of
- * their own; saved: NULL or graphs * ceil(edges / LANES) * SAVED * LANES floats. gh_rows:
- * NULL, or the states' share of the gates h w^T + b (rows, 3H) made by the caller as one
- * matrix product (fused_gru.py: where oneDNN's is faster than this loop's). */
+ * their own; saved: NULL or graphs * ceil(edges / LANES) * SAVED * LANES floats. */
 void gru_edge_forward(int64_t threads, int64_t graphs, int64_t edges, int64_t nodes, int64_t frames,
                       const int64_t *senders, const int64_t *receivers, const float *edge_gates, const float *ends,
-                      const float *h, const float *w, const float *b, const float *frame, const float *gh_rows,
-                      float *out, float *summed, float *saved)
+                      const float *h, const float *w, const float *b, const float *frame, float *out, float *summed,
+                      float *saved)
 {
     const int64_t blocks = ceil_div(edges, LANES), width = H * (1 + frames);
 #pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && graphs > 1)
     for (int64_t graph = 0; graph < graphs; graph++) {
-        vf hb[H], gib[G], gh[G];
+        vf hb[H], gib[G];
         float rows_gates[LANES * G];
         const float *graph_ends = ends + graph * nodes * 2 * G;
         float *graph_summed = summed + graph * nodes * width;
@@ -365,11 +351,7 @@ void gru_edge_forward(int64_t threads, int64_t graphs, int64_t edges, int64_t no
                     rows_gates[l * G + c] = own[c] + sender[c] + receiver[c];
             }
             load_block(rows_gates, G, 0, count, G, gib);
-            if (gh_rows)
-                load_block(gh_rows, G, r0, count, G, gh);
-            else
-                hidden_share(hb, w, b, gh);
-            gates_forward(gib, gh, hb, saved ? kept(saved, graph * blocks + e0 / LANES) : 0);
+            step_forward(gib, hb, w, b, saved ? kept(saved, graph * blocks + e0 / LANES) : 0);
             store_block(hb, r0, count, H, H, out);
             for (int l = 0; l < count; l++) {
                 float *at = graph_summed + receivers[e0 + l] * width;

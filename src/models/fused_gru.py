@@ -10,11 +10,7 @@ registers instead, all steps of a block of rows at once: on the plate's 5,040 ed
 rows a step takes about a fifth of the time, forward and backward. On a graph
 (``edge_step``, a message-passing step of Piers on the meshes) the same pass also
 gathers each edge's end-node gate shares and sums the new states at the receivers,
-which the sparse products of ``EdgeIndex`` otherwise do as separate passes. Where the
-states' share of the gates is a product large enough for oneDNN (``dense.by_onednn``:
-the plate's 32 channels, not the beam's few rows or 6 channels), the caller makes it
-as one matrix product and the kernel reads it: on the plate's 5,040 edge rows that took
-the step from 410-440 to 370-405 us (AMD EPYC, oneDNN's product 115 us of it).
+which the sparse products of ``EdgeIndex`` otherwise do as separate passes.
 
 The rows go through the kernel in blocks of ``LANES`` = 8, one AVX2 register of floats
 (on an AVX-512 Intel Xeon, 16-row blocks, one of its registers, made the plate's edge
@@ -57,7 +53,6 @@ import platformdirs
 import torch
 
 from src.common.provenance import mapped_files
-from src.models import dense
 
 log = logging.getLogger(__name__)
 
@@ -72,7 +67,7 @@ _pointer, _count = ctypes.c_void_p, ctypes.c_int64
 KERNELS = [  # entry points of fused_gru.c: name, integer arguments, then pointers
     ("gru_forward", 3, 6),
     ("gru_backward", 3, 10),
-    ("gru_edge_forward", 5, 12),
+    ("gru_edge_forward", 5, 11),
     ("gru_edge_backward", 5, 14),
 ]
 
@@ -228,17 +223,9 @@ def _edge_forward(kernel: Kernel, edges, edge_gates, ends, h, weight, bias, fram
     graphs, n_edges, frames = h.shape[0], h.shape[1], _frames(frame)
     out, summed = torch.empty_like(h), h.new_empty(graphs, edges.n_nodes, h.shape[-1] * (1 + frames))
     saved = _saved(h, graphs * _ceil_div(n_edges, LANES), 1) if keep else None  # each graph starts a block
-    gh = _hidden_share(h, weight, bias)
-    tensors = (edges.senders, edges.receivers, edge_gates, ends, h, weight, bias, frame, gh, out, summed, saved)
+    tensors = (edges.senders, edges.receivers, edge_gates, ends, h, weight, bias, frame, out, summed, saved)
     kernel.gru_edge_forward(torch.get_num_threads(), graphs, n_edges, edges.n_nodes, frames, *map(_address, tensors))
     return out, summed, saved
-
-
-def _hidden_share(h: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor) -> torch.Tensor | None:
-    """The states' share of the gates ``h W^T + b`` as one product where oneDNN takes
-    it, else None: the kernel's own products then."""
-    rows = h.reshape(-1, h.shape[-1])
-    return dense.linear(rows, weight, bias) if dense.by_onednn(rows, weight) else None
 
 
 def _frames(frame: torch.Tensor | None) -> int:
