@@ -18,15 +18,17 @@ import torch
 from torch import nn
 
 MIN_PRODUCTS = 2**21  # multiply-adds of one product below which MKL's lower fixed cost wins
+ONEDNN = torch.backends.mkldnn.is_available()
 
 
-def _by_onednn(rows: torch.Tensor, weight: torch.Tensor) -> bool:
-    """Whether ``rows (R, in) @ weight (out, in)^T`` goes to oneDNN: float32 on the CPU, large enough."""
+def _by_onednn(x: torch.Tensor, weight: torch.Tensor) -> bool:
+    """Whether ``x (..., in) @ weight (out, in)^T`` goes to oneDNN: large enough, float32
+    on the CPU. The size first: the beams' many small products pay for nothing else."""
     return (
-        rows.device.type == "cpu"
-        and rows.dtype == weight.dtype == torch.float32
-        and rows.shape[0] * weight.shape[0] * weight.shape[1] >= MIN_PRODUCTS
-        and torch.backends.mkldnn.is_available()
+        x.numel() * weight.shape[0] >= MIN_PRODUCTS
+        and ONEDNN
+        and x.device.type == "cpu"
+        and x.dtype == weight.dtype == torch.float32
     )
 
 
@@ -62,9 +64,9 @@ class _Linear(torch.autograd.Function):
 
 def linear(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None = None) -> torch.Tensor:
     """``x (..., in) @ weight (out, in)^T + bias (out)``, as ``torch.nn.functional.linear``."""
-    rows = x.reshape(-1, x.shape[-1])
-    if not _by_onednn(rows, weight):
+    if not _by_onednn(x, weight):
         return torch.nn.functional.linear(x, weight, bias)
+    rows = x.reshape(-1, x.shape[-1])
     tensors = (rows, weight) + (() if bias is None else (bias,))
     if torch.is_grad_enabled() and any(t.requires_grad for t in tensors):
         out = _Linear.apply(rows, weight, bias)
