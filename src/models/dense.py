@@ -3,12 +3,13 @@
 torch multiplies float32 matrices on the CPU with MKL, which picks its fastest code for
 Intel processors only: on an AMD EPYC with AVX-512 (Zen 5) it runs its AVX2 code, at
 half the rate of oneDNN (torch's other CPU library, ``torch.ops.mkldnn._linear_pointwise``),
-which picks its code by instruction set. At the networks' shapes there, oneDNN was
-1.4-2.1 x faster forward and 1.3-2.9 x for the input's gradient (924-18,480 rows of
-13-128 channels), and slower for the weight's gradient, a sum over all rows (0.5-0.9 x),
-which therefore stays with MKL. Below ``MIN_PRODUCTS`` multiply-adds per call its fixed
-cost (~20 us) outweighs the gain (measured crossover 1.5-2.7 M). The two libraries'
-results differ by float rounding only (the sums run in another order);
+which picks its code by instruction set. At the networks' shapes there
+(``docs/studies/dense_libraries.py``, 2 threads), oneDNN was 1.5-2.0 x faster forward
+and 1.6-3.6 x for the input's gradient (924-18,480 rows of 13-128 channels), and mostly
+slower for the weight's gradient, a sum over all rows (0.6-1.04 x), which therefore stays
+with MKL. Below ``MIN_PRODUCTS`` multiply-adds per call its fixed cost (~20 us) outweighs
+the gain (level at 1.4-2.1 M). The two libraries' results differ by float rounding only
+(the sums run in another order);
 ``tests/test_dense.py`` checks values and gradients against ``torch.nn.functional.linear``.
 """
 
