@@ -46,11 +46,13 @@ def _product(rows: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None
 
 
 class _Linear(torch.autograd.Function):
+    """A product ``linear`` has sent to oneDNN, and its gradients by the faster library each."""
+
     @staticmethod
     def forward(ctx, rows, weight, bias):
         ctx.save_for_backward(rows, weight)
         ctx.has_bias = bias is not None
-        return _product(rows, weight, bias)
+        return _onednn(rows, weight, bias)
 
     @staticmethod
     @torch.autograd.function.once_differentiable
@@ -72,7 +74,7 @@ def linear(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None = No
     if torch.is_grad_enabled() and any(t.requires_grad for t in tensors):
         out = _Linear.apply(rows, weight, bias)
     else:
-        out = _product(rows, weight, bias)
+        out = _onednn(rows, weight, bias)
     return out.unflatten(0, x.shape[:-1])
 
 

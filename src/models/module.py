@@ -143,11 +143,11 @@ class SimulatorModule(L.LightningModule):
             raise ConfigError(f"model.amplitude.floor={amplitude.get('floor')} must be positive")
         self.amplitude_floor = float(amplitude["floor"]) if names else 0.0
         self.amplitude_power = float(amplitude.get("loss_power", 0.0)) if names else 0.0
-        self.amplitude_columns = 0  # of the node and force inputs, which measure the amplitude
         for group in ("node", "force", "edge"):
             mask = [n in names for n in self.features[group] for _ in range(tables[group][n])]
             self.register_buffer(f"scaled_{group}", torch.tensor(mask, dtype=torch.bool), persistent=False)
-            self.amplitude_columns += sum(mask) if group != "edge" else 0
+        # the node and force columns that measure the amplitude, counted once (no sync per step)
+        self.amplitude_columns = int(self.scaled_node.sum() + self.scaled_force.sum())
 
     # --- data -> standardised inputs -------------------------------------------------
 
